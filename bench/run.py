@@ -5,7 +5,7 @@ Cycles bake to a color attribute).
     PYTHONPATH=python /usr/bin/python3 bench/run.py --out bench/out            # everything
     PYTHONPATH=python /usr/bin/python3 bench/run.py --out bench/out --quick    # r 0..4, fewer configs
 
-Models: spot and blub from ../shared/data (skipped when absent), the built-in procedurally
+Models: spot and blub from tests/data, the built-in procedurally
 textured UV sphere of meshcolors.demo ("sphere", 512x256 texture) and a larger one
 ("sphere-large", 128x256 rings/segments, 2048x1024 texture). Methods: point, area, fit and
 average (SPEC 4's plain hat average). Policies: fixed r = 0..6, density, error targets 1, 2, 4.
@@ -43,7 +43,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "python"))
 PY = "/usr/bin/python3"
 METHODS = ("point", "area", "fit", "average")
-POLICIES = [f"r{r}" for r in range(7)] + ["density", "error:1", "error:2", "error:4"]
+POLICIES = [str(r) for r in range(7)] + ["density", "rmse:1", "rmse:2", "rmse:4"]  # the core's spelling
 
 
 def rss_mib() -> float:
@@ -84,15 +84,6 @@ def load_model(spec, workdir: Path):
     return arrays, mc.Image(px, colorspace="srgb", wrap="repeat"), str(path)
 
 
-def resolution(policy: str):
-    import meshcolors as mc
-    if policy.startswith("r"):
-        return int(policy[1:])
-    if policy.startswith("error:"):
-        return mc.ErrorTarget(float(policy.split(":")[1]))
-    return policy
-
-
 # -- child: one configuration -------------------------------------------------------------------
 def worker(args) -> dict:
     import meshcolors as mc
@@ -100,31 +91,34 @@ def worker(args) -> dict:
     workdir = Path(spec["workdir"])
     arrays, image, _ = load_model(spec["model"], workdir)
     mesh = mc.Mesh(*arrays)
-    res = resolution(spec["policy"])
+    res = spec["policy"]  # SampleOptions.resolution takes it as written
     rss_loaded = rss_mib()
     row = {"model": spec["model"]["name"], "method": spec["method"], "policy": spec["policy"],
            "faces": int(mesh.face_count), "texels": int(image.width * image.height)}
+    options = mc.SampleOptions(method=spec["method"], resolution=res, max_r=spec["max_r"], threads=2)
     best, colors = float("inf"), None
     for _ in range(spec["repeat"]):
         t = time.perf_counter()
-        colors = mc.sample(mesh, [image], spec["method"], res, threads=2, max_r=spec["max_r"])
+        colors = mc.sample(mesh, [image], options)
         best = min(best, time.perf_counter() - t)
     rss_sampled = rss_mib()
     t = time.perf_counter()
-    mc.sample(mesh, [image], spec["method"], res, threads=1, max_r=spec["max_r"])
+    mc.sample(mesh, [image], options, threads=1)
     row.update(seconds_2t=best, seconds_1t=time.perf_counter() - t, samples=int(colors.sample_count),
                r_min=int(colors.face_r.min()), r_max=int(colors.face_r.max()),
                rss_loaded_mib=rss_loaded, rss_sample_mib=rss_sampled)
-    e = mc.texture_error(mesh, [image], colors, threads=2)
-    row.update(rmse=e["rmse"], psnr=e["psnr"], rmse_linear=e["rmse_linear"], max_err=e["max"])
-    if spec["pack"] and hasattr(mc, "pack"):
-        t = time.perf_counter()
-        mct = mc.pack(mesh, colors, threads=2)
-        row["pack_seconds"] = time.perf_counter() - t
+    if spec["pack"]:  # the whole pipeline once more, as the add-on and the CLI run it
+        conv = mc.convert(mesh, [image], options)
+        colors, e, mct = conv.colors, conv.error, conv.texture
+        row["pack_seconds"] = conv.seconds["pack"]
+    else:
+        e = mc.texture_error(mesh, [image], colors, threads=2)
+    row.update(rmse=e.rmse, psnr=e.psnr, rmse_linear=e.rmse_linear, max_err=e.max_abs)
+    if spec["pack"]:
         row["seam_float"] = mct.seam_error(0, "chain", threads=2)
         row["seam_u8"] = mct.seam_error(0, "chain", u8=True, threads=2) * 255.0
-        row["texel_efficiency"] = float(mct.stats["texel_efficiency"])
-        row["mct_rmse"] = mc.texture_error(mesh, [image], mct.colors, threads=2)["rmse"]
+        row["texel_efficiency"] = float(mct.stats.texel_efficiency)
+        row["mct_rmse"] = mc.texture_error(mesh, [image], mct.colors, threads=2).rmse
     row["rss_peak_mib"] = rss_mib()
     return row
 
@@ -151,12 +145,12 @@ def corner_floor_row(spec, workdir):
     t = time.perf_counter()
     positions, sizes, corners, uvs = arrays
     split = mc.Mesh(positions[corners], sizes, np.arange(len(corners), dtype=np.int32), uvs)
-    colors = mc.sample(split, [image], "point", 0, threads=2)
+    colors = mc.sample(split, [image], method="point", resolution=0, threads=2)
     seconds = time.perf_counter() - t
     e = corner_floor(*arrays, image)
     return {"model": spec["name"], "method": "corner point (baseline)", "policy": "r0 split", "seconds_2t": seconds,
-            "samples": int(colors.sample_count), "rmse": e["rmse"], "psnr": e["psnr"], "rmse_linear": e["rmse_linear"],
-            "max_err": e["max"], "faces": int(split.face_count), "texels": int(image.width * image.height)}
+            "samples": int(colors.sample_count), "rmse": e.rmse, "psnr": e.psnr, "rmse_linear": e.rmse_linear,
+            "max_err": e.max_abs, "faces": int(split.face_count), "texels": int(image.width * image.height)}
 
 
 def blender_row(spec, workdir, timeout):
@@ -187,8 +181,8 @@ def blender_row(spec, workdir, timeout):
     colors = mc.colors_from_array(split, np.zeros(split.face_count, np.int64), baked)
     e = mc.texture_error(split, [image], colors, threads=2)
     return {"model": spec["name"], "method": "blender bake (baseline)", "policy": "EMIT, 1 sample/corner",
-            "seconds_2t": meta["seconds"], "seconds_wall": wall, "samples": int(len(corners)), "rmse": e["rmse"],
-            "psnr": e["psnr"], "rmse_linear": e["rmse_linear"], "max_err": e["max"],
+            "seconds_2t": meta["seconds"], "seconds_wall": wall, "samples": int(len(corners)), "rmse": e.rmse,
+            "psnr": e.psnr, "rmse_linear": e.rmse_linear, "max_err": e.max_abs,
             "faces": int(split.face_count), "texels": int(image.width * image.height)}
 
 
@@ -272,7 +266,7 @@ def goals(rows):
                                      and r.get("policy") == pol and not r.get("error")), None)
     bake = next((r for r in rows if r["model"] == "spot" and r["method"].startswith("blender") and not r.get("error")), None)
     area = get("spot", "area", "density")
-    fit0 = get("spot", "fit", "r0")
+    fit0 = get("spot", "fit", "0")
     if bake and area:
         ratio, tratio = bake["rmse"] / area["rmse"], area["seconds_2t"] / bake["seconds_2t"]
         lines.append(f"spot: area@density RMSE {area['rmse']:.3f} vs Blender bake {bake['rmse']:.3f}: {ratio:.1f}x lower "
@@ -289,11 +283,11 @@ def goals(rows):
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", default=str(ROOT / "bench" / "out"))
-    ap.add_argument("--data", default=str(ROOT.parent / "shared" / "data"))
+    ap.add_argument("--data", default=str(ROOT / "tests" / "data"))
     ap.add_argument("--models", default="", help="comma-separated subset (spot,blub,sphere,sphere-large)")
     ap.add_argument("--methods", default=",".join(METHODS))
     ap.add_argument("--policies", default=",".join(POLICIES))
-    ap.add_argument("--quick", action="store_true", help="r 0..4, density, error:2; no sphere-large")
+    ap.add_argument("--quick", action="store_true", help="r 0..4, density, rmse:2; no sphere-large")
     ap.add_argument("--max-r", type=int, default=8, help="cap of the density and error policies")
     ap.add_argument("--large-max-r", type=int, default=4, help="largest fixed r on sphere-large")
     ap.add_argument("--repeat", type=int, default=2, help="best of N for the 2-thread timing")
@@ -315,7 +309,7 @@ def main():
         models = [m for m in models if m["name"] in keep]
     policies = args.policies.split(",")
     if args.quick:
-        policies = [p for p in policies if p in ("r0", "r1", "r2", "r3", "r4", "density", "error:2")]
+        policies = [p for p in policies if p in ("0", "1", "2", "3", "4", "density", "rmse:2")]
         models = [m for m in models if m["name"] != "sphere-large"]
     rows = []
     print(f"bench: {len(models)} models, {len(policies)} policies, methods {args.methods}; load "

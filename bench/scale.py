@@ -74,7 +74,7 @@ def measure(n, size, r, method, threads, pack):
     del px
     loaded = rss_mib()
     t = time.perf_counter()
-    colors = mc.sample(mesh, [image], method, r, threads=threads)
+    colors = mc.sample(mesh, [image], method=method, resolution=r, threads=threads)
     t_sample = time.perf_counter() - t
     after_sample = rss_mib()
     row = {"n": n, "faces": int(mesh.face_count), "texels": size * size, "r": r, "method": method, "threads": threads,
@@ -85,7 +85,7 @@ def measure(n, size, r, method, threads, pack):
         mct = mc.pack(mesh, colors, threads=threads)
         row["pack_seconds"] = time.perf_counter() - t
         row["base_size"] = [int(v) for v in mct.level_sizes[0]]
-        row["paired_fraction"] = float(mct.stats["paired_fraction"])
+        row["paired_fraction"] = float(mct.stats.paired_fraction)
     row["rss_peak_mib"] = rss_mib()
     return row
 

@@ -27,11 +27,12 @@ def _args():
     ap = argparse.ArgumentParser(prog="blender -b --python scripts/convert.py --", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("paths", nargs="*", help="[INPUT] OUTDIR")
-    ap.add_argument("--method", default="area", choices=("area", "point", "fit"))
-    ap.add_argument("--resolution", default="density",
-                    help="density | an integer r (fixed) | rmse:X (error target on the 8-bit scale)")
-    ap.add_argument("--max-r", type=int, default=8)
-    ap.add_argument("--threads", type=int, default=0)
+    # Unset options take the core's defaults (meshcolors.SampleOptions).
+    ap.add_argument("--method", choices=("area", "point", "fit"), help="default: the core's (area)")
+    ap.add_argument("--resolution",
+                    help="an int r | density | rmse:X (error target, 8-bit sRGB scale); default: the core's (density)")
+    ap.add_argument("--max-r", type=int, help="cap on r for density and rmse:X; default: the core's")
+    ap.add_argument("--threads", type=int, help="0: all cores (default)")
     ap.add_argument("--texture", help="image for meshes that have UVs but no textured material (.obj without .mtl)")
     ap.add_argument("--size", type=int, default=160, help="render size in pixels")
     ap.add_argument("--samples", type=int, default=16, help="Cycles samples per pixel")
@@ -162,14 +163,8 @@ def main():
             if added:
                 print("textured %s with %s" % (", ".join(added), tex))
     import_seconds = time.perf_counter() - t0
-    res = a.resolution
-    opts = dict(method=a.method, max_r=a.max_r, threads=a.threads)
-    if res.isdigit():
-        opts.update(resolution="fixed", fixed_r=int(res))
-    elif res.startswith("rmse:"):
-        opts.update(resolution="error", rmse=float(res.split(":", 1)[1]))
-    else:
-        opts.update(resolution=res)
+    given = dict(method=a.method, resolution=a.resolution, max_r=a.max_r, threads=a.threads)
+    opts = {k: v for k, v in given.items() if v is not None}
     summary = {"input": a.input or "built-in demo", "outdir": os.path.abspath(a.outdir),
                "blender": bpy.app.version_string, "import_seconds": import_seconds, "options": opts,
                "objects": {}, "skipped": [], "renders": None}
@@ -215,7 +210,7 @@ def main():
     print("\n== Mesh Colors: %d converted, %d skipped, %.1f s" % (len(converted), len(summary["skipped"]), summary["seconds"]))
     for n, f in summary["objects"].items():
         print("  %-24s samples %9d  %.3f s  texture PSNR %s dB  texel eff %s" % (
-            n, f.get("samples", 0), f.get("seconds", 0), "%.2f" % f["error_psnr"] if "error_psnr" in f else "-",
+            n, f.get("samples", 0), f.get("total_seconds", 0), "%.2f" % f["error_psnr"] if "error_psnr" in f else "-",
             "%.1f%%" % (100 * f["mct_texel_efficiency"]) if "mct_texel_efficiency" in f else "-"))
     if summary["renders"]:
         print("  render PSNR (original vs converted, Cycles %d spp): %s dB" % (

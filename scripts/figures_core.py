@@ -2,7 +2,7 @@
 (samples, wall seconds on 2 threads and 1, texture-space RMSE/PSNR), beside the floor of a
 one-color-per-corner method measured in the same run, and each method's error against r.
 
-    PYTHONPATH=python /usr/bin/python3 scripts/figures_core.py [--data ../shared/data]
+    PYTHONPATH=python /usr/bin/python3 scripts/figures_core.py [--data tests/data]
 """
 import argparse
 import sys
@@ -35,7 +35,7 @@ def model(data, folder, obj, texture):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--data", default=str(Path(__file__).resolve().parents[2] / "shared" / "data"))
+    ap.add_argument("--data", default=str(Path(__file__).resolve().parents[1] / "tests" / "data"))
     ap.add_argument("--max-r", type=int, default=6)
     args = ap.parse_args()
     data = Path(args.data)
@@ -53,32 +53,32 @@ def main():
         arrays, mesh, image = model(data, folder, obj, tex)
         t_floor, floor = best_of(lambda: corner_floor(*arrays, image), 1)
         print(f"| {name} | corner floor (point, one color per corner) | r=0 split | {len(arrays[2])} | "
-              f"{t_floor:.3f} (incl. error) | | {floor['rmse']:.3f} | {floor['psnr']:.2f} | | |")
+              f"{t_floor:.3f} (incl. error) | | {floor.rmse:.3f} | {floor.psnr:.2f} | | |")
         for method in METHODS:
             for policy in ("density", mc.ErrorTarget(2.0)):
-                t2, colors = best_of(lambda: mc.sample(mesh, [image], method, policy, threads=2))
-                t1, _ = best_of(lambda: mc.sample(mesh, [image], method, policy, threads=1), 1)
+                t2, colors = best_of(lambda: mc.sample(mesh, [image], method=method, resolution=policy, threads=2))
+                t1, _ = best_of(lambda: mc.sample(mesh, [image], method=method, resolution=policy, threads=1), 1)
                 e = mc.texture_error(mesh, [image], colors)
                 label = "density" if policy == "density" else "error<=2"
-                print(f"| {name} | {method} | {label} | {colors.sample_count} | {t2:.3f} | {t1:.3f} | {e['rmse']:.3f} | "
-                      f"{e['psnr']:.2f} | {floor['rmse']:.3f} | {floor['rmse'] / e['rmse']:.1f}x |")
+                print(f"| {name} | {method} | {label} | {colors.sample_count} | {t2:.3f} | {t1:.3f} | {e.rmse:.3f} | "
+                      f"{e.psnr:.2f} | {floor.rmse:.3f} | {floor.rmse / e.rmse:.1f}x |")
         for method in METHODS:
             row = []
             for r in range(args.max_r + 1):
-                colors = mc.sample(mesh, [image], method, r)
+                colors = mc.sample(mesh, [image], method=method, resolution=r)
                 e = mc.texture_error(mesh, [image], colors)
-                row.append((e["rmse"], e["rmse_linear"], colors.stats["seconds"]))
+                row.append((e.rmse, e.rmse_linear, colors.stats.seconds))
             curves[name, method] = row
         if name == "spot":
             # The mip filter: level l of r = 5 area colors against area sampling at r = 5 - l.
-            base = mc.sample(mesh, [image], "area", 5)
+            base = mc.sample(mesh, [image], method="area", resolution=5)
             mips = []
             for level in range(1, 6):
                 e_mip = mc.texture_error(mesh, [image], base.mip(level))
-                e_dir = mc.texture_error(mesh, [image], mc.sample(mesh, [image], "area", 5 - level))
-                mips.append((level, e_mip["rmse"], e_dir["rmse"]))
+                e_dir = mc.texture_error(mesh, [image], mc.sample(mesh, [image], method="area", resolution=5 - level))
+                mips.append((level, e_mip.rmse, e_dir.rmse))
             for level in (6, 8):
-                mips.append((level, mc.texture_error(mesh, [image], base.mip(level))["rmse"], float("nan")))
+                mips.append((level, mc.texture_error(mesh, [image], base.mip(level)).rmse, float("nan")))
     print()
     print("Mip filter (full weighting) on spot from r = 5 area colors: RMSE of level l vs area sampled at r = 5 - l:")
     for level, a, b in mips:

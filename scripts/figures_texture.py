@@ -3,7 +3,7 @@
 texel efficiency (unique samples / texels) for level 0 and the whole chain in each container,
 pack seconds, the largest 8-bit adjustment, seam error. Prints a Markdown table.
 
-    PYTHONPATH=python /usr/bin/python3 scripts/figures_texture.py [--data ../shared/data] [--r 2 6]
+    PYTHONPATH=python /usr/bin/python3 scripts/figures_texture.py [--data tests/data] [--r 2 6]
 
 Colors are sampled from each model's own texture (method 'point' by default: the packing does not
 care how they were made, and it keeps r = 6 quick). Pack seconds: the median of --repeat runs and
@@ -31,7 +31,7 @@ MODELS = [("spot", "spot/spot_triangulated.obj", "spot/spot_texture.png"),
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--data", default=str(ROOT.parent / "shared" / "data"))
+    ap.add_argument("--data", default=str(ROOT / "tests" / "data"))
     ap.add_argument("--r", nargs=2, type=int, default=[2, 6], metavar=("FROM", "TO"))
     ap.add_argument("--method", default="point", choices=["point", "area", "fit"])
     ap.add_argument("--repeat", type=int, default=5)
@@ -51,7 +51,7 @@ def main():
         mesh = mc.Mesh(d["positions"], d["face_sizes"], d["corner_vertices"], d["corner_uvs"])
         image = mc.Image.read(str(data / png))
         for r in range(args.r[0], args.r[1] + 1):
-            colors = mc.sample(mesh, image, args.method, r, threads=args.threads)
+            colors = mc.sample(mesh, image, method=args.method, resolution=r, threads=args.threads)
             times = []
             mct = None
             for _ in range(max(1, args.repeat)):
@@ -73,16 +73,16 @@ def main():
             diff = mct.sample(faces, xy, None, "bilinear", "base") - mct.colors.evaluate(faces, xy, "linear")
             vs_rms = float(np.sqrt(np.mean(diff[:, :3] ** 2)) * 255)
             w, h = (int(v) for v in mct.level_sizes[0])
-            rows.append((name, r, s["paired_fraction"], s["texel_efficiency"], s["texel_efficiency_level0"]["chain"],
-                         s["texel_efficiency_chain"]["chain"], s["texel_efficiency_chain"]["atlas"],
+            rows.append((name, r, s["paired_fraction"], s["texel_efficiency"], s.texel_efficiency_level0_chain,
+                         s.texel_efficiency_chain, s.texel_efficiency_atlas,
                          statistics.median(times), times[0], s["max_adjustment"], seam_float, seam_u8, vs_rms,
                          f"{w}x{h}", "{}x{}".format(*mct.chain_size), "{}x{}".format(*mct.atlas_size)))
             if r == 4 and name == "spot":
                 for L in range(0, 5):
                     m2 = mc.pack(mesh, colors, max_level=L, threads=args.threads)
                     s2 = m2.stats
-                    sweep.append((name, r, L + 1, s2["texel_efficiency_level0"]["chain"],
-                                  s2["texel_efficiency_chain"]["chain"], s2["texel_efficiency_chain"]["atlas"],
+                    sweep.append((name, r, L + 1, s2.texel_efficiency_level0_chain,
+                                  s2.texel_efficiency_chain, s2.texel_efficiency_atlas,
                                   "{}x{}".format(*m2.chain_size)))
             print(f"{name} r={r} done", file=sys.stderr)
             del mct

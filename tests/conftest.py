@@ -7,13 +7,13 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "python"))
-DATA = Path(os.environ.get("MESHCOLORS_DATA", REPO.parent / "shared" / "data"))
+DATA = Path(os.environ.get("MESHCOLORS_DATA", REPO / "tests" / "data"))  # public-domain models in the repo
 
 
 def _model(folder, obj, texture):
     path = DATA / folder / obj
     if not path.exists():
-        pytest.skip(f"test model {path} is absent (the shared data folder is not beside the repo)")
+        raise FileNotFoundError(f"test model {path} is missing (tests/data is part of the repository)")
     import meshcolors as mc
     d = mc.load_obj(str(path))
     mesh = mc.Mesh(d["positions"], d["face_sizes"], d["corner_vertices"], d["corner_uvs"])

@@ -26,9 +26,9 @@ def convert_object(obj, force=False, **options):
 
 
 def core_status():
-    """(ok, message): whether the compiled meshcolors module loads in this Blender."""
-    from .io.core import core_status as _status
-    return _status()
+    """(ok, message): whether the compiled meshcolors package loads in this Blender."""
+    from .core import status
+    return status()
 
 
 def register():

@@ -34,33 +34,10 @@ std::vector<Image> collect(py::handle images) {
   return set;
 }
 
-Method parse_method(const std::string& s) {
-  if (s == "point") return Method::Point;
-  if (s == "area") return Method::Area;
-  if (s == "fit") return Method::Fit;
-  if (s == "average") return Method::Average;
-  throw Error("method must be 'point', 'area', 'fit' or 'average', not '" + s + "'");
-}
-Policy parse_policy(const std::string& s) {
-  if (s == "fixed") return Policy::Fixed;
-  if (s == "density") return Policy::Density;
-  if (s == "error") return Policy::ErrorTarget;
-  throw Error("policy must be 'fixed', 'density' or 'error', not '" + s + "'");
-}
 Filter parse_filter(const std::string& s) {
   if (s == "nearest") return Filter::Nearest;
   if (s == "linear") return Filter::Linear;
   throw Error("filter must be 'nearest' or 'linear', not '" + s + "'");
-}
-
-py::dict stats_dict(const PyColors& c) {
-  py::dict d;
-  d["samples"] = c.colors.sample_count();
-  d["seconds"] = c.stats.seconds;
-  d["fit_iterations"] = c.stats.fit_iterations;
-  d["fit_residual"] = c.stats.fit_residual;
-  d["clamped"] = c.stats.clamped;
-  return d;
 }
 
 }  // namespace
@@ -109,7 +86,7 @@ level `face_r` (S_f = 2**r), per-edge `edge_r` = min over its faces.)doc")
         return array_view<uint64_t>(c.colors.face_first.data(), {py::ssize_t(c.colors.face_first.size())}, self);
       })
       .def_property_readonly("sample_count", [](const PyColors& c) { return c.colors.sample_count(); })
-      .def_property_readonly("stats", &stats_dict)
+      .def_property_readonly("stats", [](const PyColors& c) { return c.stats; }, "SampleStats of the call that made them.")
       .def("evaluate", [](const PyColors& c, py::array_t<uint32_t, py::array::c_style | py::array::forcecast> faces,
                           py::array_t<float, py::array::c_style | py::array::forcecast> coords, const std::string& filter,
                           int threads) {
@@ -138,26 +115,9 @@ level `face_r` (S_f = 2**r), per-edge `edge_r` = min over its faces.)doc")
       }, py::arg("level"), py::arg("threads") = 0,
          "Mip level `level` (SPEC 3): S halves per level down to 1, full weighting; levels past vertex colors keep smoothing.");
 
-  m.def("_sample", [](std::shared_ptr<PyMesh> mesh, py::object images, const std::string& method,
-                      const std::string& policy, int r, int max_r, double density_scale, double target_rmse,
-                      double supersample, int max_quadrature, int fit_iterations, double fit_tolerance, int threads,
-                      size_t max_bytes, py::object progress, py::object face_r, const std::string& weighting) {
-    SampleOptions o;
-    if (weighting == "texture") o.weighting = Weighting::Texture;
-    else if (weighting == "surface") o.weighting = Weighting::Surface;
-    else throw Error("weighting must be 'texture' or 'surface', not '" + weighting + "'");
-    o.method = parse_method(method);
-    o.policy = parse_policy(policy);
-    o.fixed_r = r;
-    o.max_r = max_r;
-    o.density_scale = density_scale;
-    o.target_rmse = target_rmse;
-    o.supersample = supersample;
-    o.max_quadrature = max_quadrature;
-    o.fit_iterations = fit_iterations;
-    o.fit_tolerance = fit_tolerance;
-    o.threads = threads;
-    o.max_bytes = max_bytes;
+  m.def("_sample", [](std::shared_ptr<PyMesh> mesh, py::object images, const SampleOptions& options,
+                      py::object face_r, py::object progress) {
+    SampleOptions o = options;
     o.progress = python_progress(progress);
     std::vector<Image> set = collect(images);
     auto out = std::make_shared<PyColors>();
@@ -171,10 +131,8 @@ level `face_r` (S_f = 2**r), per-edge `edge_r` = min over its faces.)doc")
                         : sample_with_levels(mesh->mesh, set.data(), set.size(), levels.data(), o, &out->stats);
     }
     return out;
-  }, py::arg("mesh"), py::arg("images"), py::arg("method"), py::arg("policy"), py::arg("r"), py::arg("max_r"),
-     py::arg("density_scale"), py::arg("target_rmse"), py::arg("supersample"), py::arg("max_quadrature"),
-     py::arg("fit_iterations"), py::arg("fit_tolerance"), py::arg("threads"), py::arg("max_bytes"),
-     py::arg("progress"), py::arg("face_r"), py::arg("weighting") = "texture");
+  }, py::arg("mesh"), py::arg("images"), py::arg("options"), py::arg("face_r") = py::none(),
+     py::arg("progress") = py::none());
 
   m.def("texture_error", [](std::shared_ptr<PyMesh> mesh, py::object images, const PyColors& colors, int threads) {
     if (colors.mesh.get() != mesh.get() && colors.mesh->mesh.face_count() != mesh->mesh.face_count())
@@ -185,14 +143,7 @@ level `face_r` (S_f = 2**r), per-edge `edge_r` = min over its faces.)doc")
       py::gil_scoped_release release;
       e = texture_error(mesh->mesh, set.data(), set.size(), colors.colors, threads);
     }
-    py::dict d;
-    d["rmse"] = e.rmse;
-    d["psnr"] = e.psnr;
-    d["max"] = e.max_abs;
-    d["rmse_linear"] = e.rmse_linear;
-    d["texels"] = e.texels;
-    d["faces_skipped"] = e.faces_skipped;
-    return d;
+    return e;
   }, py::arg("mesh"), py::arg("images"), py::arg("colors"), py::arg("threads") = 0,
-     "Texture-space error (SPEC 6) on the 8-bit sRGB scale: dict(rmse, psnr, max, rmse_linear, texels, faces_skipped).");
+     "Texture-space error (SPEC 6) on the 8-bit sRGB scale, a TextureError.");
 }

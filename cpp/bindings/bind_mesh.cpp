@@ -108,9 +108,12 @@ Image image_from_array(py::array a, const std::string& colorspace, const std::st
     py::gil_scoped_release release;
     return make_image_u8(u.data(), w, h, c, 0, space, wr);
   }
-  py::array_t<float, py::array::c_style | py::array::forcecast> f;
-  if (a.dtype().is(py::dtype::of<uint16_t>())) f = py::array_t<float>(a.attr("astype")("float32").attr("__truediv__")(65535.0f));
-  else f = py::array_t<float, py::array::c_style | py::array::forcecast>::ensure(a);
+  if (a.dtype().is(py::dtype::of<uint16_t>())) {
+    auto u = py::array_t<uint16_t, py::array::c_style | py::array::forcecast>::ensure(a);
+    py::gil_scoped_release release;
+    return make_image_u16(u.data(), w, h, c, 0, space, wr);
+  }
+  auto f = py::array_t<float, py::array::c_style | py::array::forcecast>::ensure(a);
   if (!f) throw Error("image arrays must be uint8, uint16 or float");
   py::gil_scoped_release release;
   return make_image(f.data(), w, h, c, 0, space, wr);

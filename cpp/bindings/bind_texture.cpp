@@ -62,55 +62,9 @@ std::vector<TextureImage> images_from(py::handle obj) {
   return out;
 }
 
-py::dict stats_dict(const MeshColorTexture& t) {
-  const TextureStats& s = t.stats;
-  py::dict d;
-  d["triangles"] = s.triangles;
-  d["quads"] = s.quads;
-  d["paired_triangles"] = s.paired_triangles;
-  d["paired_fraction"] = s.paired_fraction;
-  d["matching_maximum"] = s.matching_maximum;
-  d["shared_pairs"] = s.shared_pairs;
-  d["unshared_pairs"] = s.unshared_pairs;
-  d["lone_triangles"] = s.lone_triangles;
-  d["quad_blocks"] = s.quad_blocks;
-  d["lowered_faces"] = s.lowered_faces;
-  d["lowered_steps"] = s.lowered_steps;
-  d["texel_efficiency"] = s.texel_efficiency;
-  py::dict level0;
-  level0["base"] = s.texel_efficiency;
-  level0["atlas"] = s.texel_efficiency;  // level 0's region of the atlas is the base image
-  level0["chain"] = s.texel_efficiency_level0_chain;
-  d["texel_efficiency_level0"] = level0;
-  py::dict chain;
-  chain["chain"] = s.texel_efficiency_chain;
-  chain["atlas"] = s.texel_efficiency_atlas;
-  d["texel_efficiency_chain"] = chain;
-  d["max_adjustment"] = s.max_adjustment;
-  d["adjust_iterations"] = s.adjust_iterations;
-  d["adjusted_samples"] = s.adjusted_samples;
-  d["unresolved_extras"] = s.unresolved_extras;
-  d["seconds"] = s.seconds;
-  d["pairing_seconds"] = s.pairing_seconds;
-  d["layout_seconds"] = s.layout_seconds;
-  d["fill_seconds"] = s.fill_seconds;
-  d["mip_seconds"] = s.mip_seconds;
-  d["levels"] = t.level_count;
-  d["blocks"] = t.block_count;
-  return d;
-}
-
 std::vector<TextureImage> container_images(const PyTexture& p, TextureContainer c, bool u8) {
-  const MeshColorTexture& t = p.tex;
-  if (!u8) return c == TextureContainer::Chain ? t.levels : texture_images(t, c);
-  std::vector<TextureImage> out;
-  const int n = c == TextureContainer::Chain ? t.level_count : 1;
-  for (int l = 0; l < n; ++l) {
-    int w, h;
-    const std::vector<uint8_t> px = texture_u8(t, c, l, &w, &h, false);
-    out.push_back(decode_u8(px.data(), w, h));
-  }
-  return out;
+  if (u8) return texture_images_u8(p.tex, c);
+  return c == TextureContainer::Chain ? p.tex.levels : texture_images(p.tex, c);
 }
 
 }  // namespace
@@ -150,7 +104,7 @@ void bind_texture(py::module_& m) {
       .def_property_readonly("atlas_offsets", [](const PyTexture& p) {
         return copy_array(p.tex.atlas_offset.data(), {py::ssize_t(p.tex.level_count), 2});
       })
-      .def_property_readonly("stats", [](const PyTexture& p) { return stats_dict(p.tex); })
+      .def_property_readonly("stats", [](const PyTexture& p) { return p.tex.stats; })
       .def("level_colors", [](const PyTexture& p, int level) {
         if (level < 0 || level >= p.tex.level_count) throw Error("level out of range");
         auto c = std::make_shared<PyColors>();
@@ -216,17 +170,6 @@ void bind_texture(py::module_& m) {
         return texture_seam_error(p.mesh->mesh, p.tex, set.data(), set.size(), c, level, points, threads, srgb);
       }, py::arg("level"), py::arg("container") = "chain", py::arg("images") = py::none(), py::arg("u8") = false,
          py::arg("points_per_segment") = 4, py::arg("srgb") = false, py::arg("threads") = 0)
-      .def("claims", [](const PyTexture& p, const std::string& container, int level) {
-        std::vector<int32_t> owner, count;
-        int W, H, ox, oy;
-        const TextureContainer c = parse_container(container);
-        texture_level_frame(p.tex, c, c == TextureContainer::Chain ? level : level, &W, &H, &ox, &oy);
-        {
-          py::gil_scoped_release release;
-          count = texture_claims(p.mesh->mesh, p.tex, c, level, &owner);
-        }
-        return py::make_tuple(copy_array(count.data(), {H, W}), copy_array(owner.data(), {H, W}));
-      }, py::arg("container"), py::arg("level"))
       .def("write_png", [](const PyTexture& p, const std::string& path, const std::string& container) {
         py::gil_scoped_release release;
         write_texture_png(path, p.tex, parse_container(container));
@@ -240,22 +183,10 @@ void bind_texture(py::module_& m) {
         write_texture_tiff(path, p.tex);
       }, py::arg("path"));
 
-  m.def("_pack", [](std::shared_ptr<PyMesh> mesh, std::shared_ptr<PyColors> colors, int max_level, int max_size,
-                    bool exact, bool adjust_8bit, int adjust_iterations, double adjust_margin, int matching_effort,
-                    int threads, size_t max_bytes, py::object progress) {
+  m.def("_pack", [](std::shared_ptr<PyMesh> mesh, std::shared_ptr<PyColors> colors, const TextureOptions& options,
+                    py::object progress) {
     if (!mesh || !colors) throw Error("pack needs a mesh and its colors");
-    if (colors->mesh.get() != mesh.get() && colors->mesh->mesh.face_count() != mesh->mesh.face_count())
-      throw Error("these mesh colors belong to another mesh");
-    TextureOptions o;
-    o.max_level = max_level;
-    o.max_size = max_size;
-    o.exact = exact;
-    o.adjust_8bit = adjust_8bit;
-    o.adjust_iterations = adjust_iterations;
-    o.adjust_margin = adjust_margin;
-    o.matching_effort = matching_effort;
-    o.threads = threads;
-    o.max_bytes = max_bytes;
+    TextureOptions o = options;
     o.progress = python_progress(progress);
     auto out = std::make_shared<PyTexture>();
     out->mesh = mesh;
@@ -264,9 +195,7 @@ void bind_texture(py::module_& m) {
       out->tex = pack_texture(mesh->mesh, colors->colors, o);
     }
     return out;
-  }, py::arg("mesh"), py::arg("colors"), py::arg("max_level"), py::arg("max_size"), py::arg("exact"),
-     py::arg("adjust_8bit"), py::arg("adjust_iterations"), py::arg("adjust_margin"), py::arg("matching_effort"),
-     py::arg("threads"), py::arg("max_bytes"), py::arg("progress"));
+  }, py::arg("mesh"), py::arg("colors"), py::arg("options"), py::arg("progress") = py::none());
 
   m.def("_read_texture", [](const std::string& path) {
     int real = 0;

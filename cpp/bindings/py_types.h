@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "meshcolors/meshcolors.h"
+#include "meshcolors/texture.h"
 
 namespace py = pybind11;
 
@@ -59,6 +60,10 @@ inline std::vector<uint8_t> parse_levels(py::handle face_r, size_t face_count) {
 // Python exception into cancellation (rethrown by the caller as the original exception).
 meshcolors::ProgressFn python_progress(py::object callback);
 
+// An integer argument: a Python int or numpy integer (not a bool or a float), else Error.
+int64_t int_arg(py::handle h, const char* name);
+
+void bind_options(py::module_& m);  // SampleOptions, TextureOptions, SampleStats, TextureStats, TextureError
 void bind_mesh(py::module_& m);     // Mesh, Image, errors
 void bind_colors(py::module_& m);   // sample, MeshColors, evaluate, mip, texture_error
 void bind_texture(py::module_& m);  // pack, MCT, reference sampler, files (mesh color textures)

@@ -87,6 +87,15 @@ Image make_image_u8(const uint8_t* pixels, int width, int height, int channels, 
   });
 }
 
+Image make_image_u16(const uint16_t* pixels, int width, int height, int channels, size_t row_stride,
+                     ColorSpace space, Wrap wrap) {
+  const bool srgb = space == ColorSpace::SRGB;
+  return make(pixels, width, height, channels, row_stride, wrap, [srgb](uint16_t v, bool alpha) {
+    const float f = v / 65535.0f;
+    return (srgb && !alpha) ? srgb_to_linear(f) : f;
+  });
+}
+
 void sample_bilinear(const Image& im, double u, double v, float out[4]) {
   // Texel centres at +0.5; v = 0 is the bottom row of the picture, which is row height-1.
   double x = u * im.width - 0.5, y = (1.0 - v) * im.height - 0.5;

@@ -45,7 +45,7 @@ double face_error(const Mesh& mesh, size_t f, uint32_t S, const Image& image, co
 
 }  // namespace
 
-void validate_options(const SampleOptions& o) {
+void validate(const SampleOptions& o) {
   auto range = [](const char* name, int v, int lo, int hi) {
     if (v < lo || v > hi)
       throw Error(std::string(name) + " = " + std::to_string(v) + " is out of range [" + std::to_string(lo) + ", " +
@@ -55,6 +55,7 @@ void validate_options(const SampleOptions& o) {
   range("max_r", o.max_r, 0, kMaxLevel);
   range("max_quadrature", o.max_quadrature, 1, 1024);
   range("fit_iterations", o.fit_iterations, 0, 100000);
+  range("threads", o.threads, 0, 65536);
   if (!(o.density_scale > 0) || !std::isfinite(o.density_scale)) throw Error("density_scale must be finite and > 0");
   if (!(o.target_rmse >= 0) || !std::isfinite(o.target_rmse)) throw Error("the error target must be finite and >= 0");
   if (!(o.supersample > 0) || !std::isfinite(o.supersample) || o.supersample > 64)
@@ -72,7 +73,7 @@ void validate_images(const Mesh& mesh, const Image* images, size_t image_count) 
 
 void choose_levels_with_progress(const Mesh& mesh, const Image* images, size_t image_count, const SampleOptions& o,
                                  uint8_t* out, Progress& progress) {
-  validate_options(o);
+  validate(o);
   validate_images(mesh, images, image_count);
   const size_t F = mesh.face_count();
   if (o.policy == Policy::Fixed) {

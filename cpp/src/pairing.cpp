@@ -6,7 +6,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "meshcolors/meshcolors.h"
+#include "texture_internal.h"
 
 namespace meshcolors {
 

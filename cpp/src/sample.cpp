@@ -8,7 +8,6 @@
 
 namespace meshcolors {
 
-void validate_options(const SampleOptions& o);
 void validate_images(const Mesh& mesh, const Image* images, size_t image_count);
 void choose_levels_with_progress(const Mesh& mesh, const Image* images, size_t image_count, const SampleOptions& o,
                                  uint8_t* out, Progress& progress);
@@ -35,7 +34,7 @@ void clamp_to_source_range(SampleContext& ctx, SampleStats& stats) {
 MeshColors run(const Mesh& mesh, const Image* images, size_t image_count, const uint8_t* face_r,
                const SampleOptions& options, SampleStats* stats_out, Progress& progress,
                std::chrono::steady_clock::time_point start) {
-  validate_options(options);
+  validate(options);
   validate_images(mesh, images, image_count);
   const size_t F = mesh.face_count();
   for (size_t f = 0; f < F; ++f)

@@ -129,7 +129,8 @@ void adjust(MeshColors& colors, const std::vector<Cell>& cells, const TextureOpt
   }
 }
 
-void write_level(const Mesh& mesh, const MeshColors& colors, MeshColorTexture& t, int level, int threads) {
+void write_level(const Mesh& mesh, const MeshColors& colors, MeshColorTexture& t, TextureTexelRules& rules, int level,
+                 int threads) {
   TextureImage& img = t.levels[level];
   img.width = t.level_width[level];
   img.height = t.level_height[level];
@@ -162,7 +163,7 @@ void write_level(const Mesh& mesh, const MeshColors& colors, MeshColorTexture& t
     }
   });
   // Boundary texels between two samples of a coarser edge (for the 8-bit re-rounding).
-  std::vector<InterpTexel>& interps = t.interps[level];
+  std::vector<InterpTexel>& interps = rules.interps[level];
   interps.clear();
   for (size_t f = 0; f < mesh.face_count(); ++f) {
     const uint32_t size = mesh.face_size(f), S = layout_segments(t, f, level);
@@ -192,7 +193,7 @@ void write_level(const Mesh& mesh, const MeshColors& colors, MeshColorTexture& t
       }
     }
   }
-  std::vector<ExtraTexel>& extras = t.extras[level];
+  std::vector<ExtraTexel>& extras = rules.extras[level];
   extras.clear();
   for (size_t f = 0; f < mesh.face_count(); ++f) {
     if (!t.faces[f].extras) continue;
@@ -217,8 +218,9 @@ void fill_texture(const Mesh& mesh, const TextureOptions& o, MeshColors colors, 
                   Progress& progress) {
   const int L = t.level_count - 1;
   t.levels.assign(L + 1, TextureImage{});
-  t.extras.assign(L + 1, {});
-  t.interps.assign(L + 1, {});
+  auto rules = std::make_shared<TextureTexelRules>();
+  rules->extras.assign(L + 1, {});
+  rules->interps.assign(L + 1, {});
   t.level_samples.assign(L + 1, 0);
   t.level_colors.clear();
   t.level_colors.reserve(L + 1);
@@ -232,10 +234,11 @@ void fill_texture(const Mesh& mesh, const TextureOptions& o, MeshColors colors, 
     MeshColors c = l == 0 ? std::move(colors) : mip_level(mesh, t.level_colors[l - 1], 1, o.threads);
     t.stats.mip_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - tm).count();
     if (o.adjust_8bit) adjust(c, level_cells(mesh, c, t, l), o, t.stats);
-    write_level(mesh, c, t, l, o.threads);
+    write_level(mesh, c, t, *rules, l, o.threads);
     t.level_samples[l] = c.sample_count();
     t.level_colors.push_back(std::move(c));
   }
+  t.texel_rules = std::move(rules);
   progress.check();
 }
 

@@ -4,12 +4,45 @@
 #pragma once
 
 #include <cstdint>
+#include <vector>
 
 #include "lattice.h"
 #include "meshcolors/meshcolors.h"
+#include "meshcolors/texture.h"
 #include "parallel.h"
 
 namespace meshcolors {
+
+// An extra texel of one level: (x, y) in level texels (y up), c3 = c1 + c2 - c0.
+struct ExtraTexel {
+  uint32_t x, y, x0, y0, x1, y1, x2, y2;
+};
+// A boundary texel of a face whose edge is coarser (non-uniform resolution, or a face laid out
+// finer than its colors): (x, y) = (1 - w) * texel (xa, ya) + w * texel (xb, yb), both the
+// edge's own samples in the same block.
+struct InterpTexel {
+  uint32_t x, y, xa, ya, xb, yb;
+  float w;
+};
+
+struct TextureTexelRules {
+  std::vector<std::vector<ExtraTexel>> extras;    // per level
+  std::vector<std::vector<InterpTexel>> interps;  // per level
+};
+
+// Maximum matching of the faces given as a dual graph (CSR adjacency, symmetric): mate[v] is the
+// matched neighbour or -1. Greedy (Karp-Sipser: degree-1 vertices first) then augmenting paths
+// with blossoms (Edmonds), one search per unmatched vertex, at most `budget` edge visits in all.
+// Returns false when the budget ran out (the matching is then valid but maybe not maximum).
+bool maximum_matching(const std::vector<uint32_t>& first, const std::vector<uint32_t>& adjacency,
+                      std::vector<int32_t>& mate, uint64_t budget);
+
+// Number of blocks claiming each texel (a block claims its faces' lattice texels and extra
+// texels) of one image of a container, row 0 at top; `owner` (optional) receives the last block
+// id claiming each texel, -1 for none.
+std::vector<int32_t> texture_claims(const Mesh& mesh, const MeshColorTexture& texture,
+                                    TextureContainer container, int level,
+                                    std::vector<int32_t>* owner = nullptr);
 
 // Texel (x from the left, y up from the bottom) of layout lattice (i, j) of face f in level l
 // (level-local, no container offset). i, j may step one past the lattice (extra texels).

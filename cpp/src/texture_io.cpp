@@ -69,7 +69,7 @@ std::vector<uint8_t> texture_u8(const MeshColorTexture& t, TextureContainer cont
   // from the same rounded samples, up to the rounding of the recomputed texel itself.
   for (const Part& p : parts(t, container, level)) {
     auto at = [&](uint32_t x, uint32_t y) { return &out[(size_t(H - 1 - (y + p.oy)) * W + (x + p.ox)) * 4]; };
-    for (const InterpTexel& e : t.interps[p.level]) {
+    for (const InterpTexel& e : t.texel_rules->interps[p.level]) {
       uint8_t* v = at(e.x, e.y);
       const uint8_t *a = at(e.xa, e.ya), *b = at(e.xb, e.yb);
       for (int c = 0; c < 4; ++c) {
@@ -77,7 +77,7 @@ std::vector<uint8_t> texture_u8(const MeshColorTexture& t, TextureContainer cont
         v[c] = encode_channel((1 - e.w) * decode_channel(a[c], color) + e.w * decode_channel(b[c], color), color);
       }
     }
-    for (const ExtraTexel& e : t.extras[p.level]) {
+    for (const ExtraTexel& e : t.texel_rules->extras[p.level]) {
       uint8_t* c3 = at(e.x, e.y);
       const uint8_t *c0 = at(e.x0, e.y0), *c1 = at(e.x1, e.y1), *c2 = at(e.x2, e.y2);
       for (int c = 0; c < 4; ++c) {
@@ -107,6 +107,17 @@ TextureImage decode_u8(const uint8_t* rgba, int width, int height) {
   return img;
 }
 
+std::vector<TextureImage> texture_images_u8(const MeshColorTexture& t, TextureContainer container) {
+  std::vector<TextureImage> out;
+  const int n = container == TextureContainer::Chain ? t.level_count : 1;
+  for (int l = 0; l < n; ++l) {
+    int w = 0, h = 0;
+    const std::vector<uint8_t> px = texture_u8(t, container, l, &w, &h, false);
+    out.push_back(decode_u8(px.data(), w, h));
+  }
+  return out;
+}
+
 void write_texture_png(const std::string& path, const MeshColorTexture& t, TextureContainer container) {
   if (container == TextureContainer::Chain) container = TextureContainer::Base;
   int W, H;
@@ -119,6 +130,10 @@ void write_texture_png(const std::string& path, const MeshColorTexture& t, Textu
     throw IOError("cannot write '" + path + "': " + out->geterror());
   write_all(out, path);
 }
+
+// The time stamp written into EXR (capDate) and TIFF (DateTime) files. OIIO writes the clock's
+// otherwise; fixed, the same texture gives the same bytes (export is reproducible, tested).
+constexpr const char* kFixedDateTime = "1970:01:01 00:00:00";
 
 void write_texture_exr(const std::string& path, const MeshColorTexture& t) {
   auto out = create(path);
@@ -153,6 +168,7 @@ void write_texture_exr(const std::string& path, const MeshColorTexture& t) {
     spec.attribute("oiio:ColorSpace", "Linear");
     spec.attribute("compression", "zip");
     spec.attribute("meshcolors:levels", t.level_count);
+    spec.attribute("DateTime", kFixedDateTime);
     const auto mode = l == 0 ? OIIO::ImageOutput::Create : OIIO::ImageOutput::AppendMIPLevel;
     if (!out->open(path, spec, mode) || !out->write_image(OIIO::TypeDesc::FLOAT, levels[l].texels.data()))
       throw IOError("cannot write '" + path + "': " + out->geterror());
@@ -170,6 +186,7 @@ void write_texture_tiff(const std::string& path, const MeshColorTexture& t) {
     spec.attribute("oiio:ColorSpace", "Linear");
     spec.attribute("compression", "zip");
     spec.attribute("meshcolors:levels", t.level_count);
+    spec.attribute("DateTime", kFixedDateTime);
     const auto mode = l == 0 ? OIIO::ImageOutput::Create : OIIO::ImageOutput::AppendSubimage;
     if (!out->open(path, spec, mode) || !out->write_image(OIIO::TypeDesc::FLOAT, img.texels.data()))
       throw IOError("cannot write '" + path + "': " + out->geterror());

@@ -215,12 +215,22 @@ void validate(const Mesh& mesh, const MeshColors& colors, const TextureOptions& 
     throw Error("pack: the mesh colors do not belong to this mesh");
   for (uint8_t r : colors.face_r)
     if (r > kMaxLevel) throw Error("pack: a face resolution is above kMaxLevel");
+  validate(o);
+}
+
+}  // namespace
+
+void validate(const TextureOptions& o) {
   if (o.max_level < -1 || o.max_level > kMaxLevel)
     throw Error("pack: max_level = " + std::to_string(o.max_level) + " is out of range [-1, " + std::to_string(kMaxLevel) + "]");
   if (o.max_size < 2 || o.max_size > (1 << 20)) throw Error("pack: max_size must be in [2, 1048576]");
   if (o.adjust_iterations < 0 || o.adjust_iterations > 100000) throw Error("pack: adjust_iterations out of range");
   if (!(o.adjust_margin >= 0 && o.adjust_margin < 0.25)) throw Error("pack: adjust_margin must be in [0, 0.25)");
+  if (o.matching_effort < 0 || o.matching_effort > (1 << 20)) throw Error("pack: matching_effort must be in [0, 1048576]");
+  if (o.threads < 0 || o.threads > 65536) throw Error("pack: threads must be in [0, 65536]");
 }
+
+namespace {
 
 // Lowers the faces at the largest r by one level: their interiors and the edges whose minimum
 // drops come from mip level 1 (the same full weighting as the texture's own levels).

@@ -1,6 +1,6 @@
 """Type stub for the compiled core (meshcolors._core): mesh, images, sampling, evaluation.
 The mesh color texture part is stubbed in texture.pyi."""
-from typing import Callable, Optional, Sequence, Union
+from typing import Callable, Dict, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -92,16 +92,96 @@ class MeshColors:
     @property
     def sample_count(self) -> int: ...
     @property
-    def stats(self) -> dict: ...
+    def stats(self) -> "SampleStats": ...
     def evaluate(self, faces: npt.ArrayLike, coords: npt.ArrayLike, filter: str = "linear",
                  threads: int = 0) -> np.ndarray: ...
     def mip(self, level: int, threads: int = 0) -> "MeshColors": ...
 
-def _sample(mesh: Mesh, images: Union[Image, Sequence[Image]], method: str, policy: str, r: int, max_r: int,
-            density_scale: float, target_rmse: float, supersample: float, max_quadrature: int,
-            fit_iterations: int, fit_tolerance: float, threads: int, max_bytes: int,
-            progress: Optional[Callable[[float], Optional[bool]]], face_r: Optional[npt.ArrayLike],
-            weighting: str = "texture") -> MeshColors: ...
+class SampleOptions:
+    """Options of sample(); defaults are the C++ ones. Assignment validates (ValueError)."""
+    fields: Tuple[str, ...]
+    method: str                 # "area" | "point" | "fit" | "average"
+    resolution: Union[int, str]  # r | "density" | "rmse:X"
+    fixed_r: int
+    target_rmse: float
+    max_r: int
+    density_scale: float
+    supersample: float
+    max_quadrature: int
+    weighting: str              # "texture" | "surface"
+    fit_iterations: int
+    fit_tolerance: float
+    threads: int
+    max_bytes: int
+    def __init__(self, **options: object) -> None: ...
+    def replace(self, **options: object) -> "SampleOptions": ...
+    def as_dict(self) -> Dict[str, object]: ...
+
+class TextureOptions:
+    """Options of pack(); defaults are the C++ ones. Assignment validates (ValueError)."""
+    fields: Tuple[str, ...]
+    max_level: Optional[int]
+    max_size: int
+    exact: bool
+    adjust_8bit: bool
+    adjust_iterations: int
+    adjust_margin: float
+    matching_effort: int
+    threads: int
+    max_bytes: int
+    def __init__(self, **options: object) -> None: ...
+    def replace(self, **options: object) -> "TextureOptions": ...
+    def as_dict(self) -> Dict[str, object]: ...
+
+class SampleStats:
+    samples: int
+    seconds: float
+    fit_iterations: int
+    fit_residual: float
+    clamped: int
+    def as_dict(self) -> Dict[str, object]: ...
+
+class TextureStats:
+    triangles: int
+    quads: int
+    paired_triangles: int
+    paired_fraction: float
+    matching_maximum: bool
+    shared_pairs: int
+    unshared_pairs: int
+    lone_triangles: int
+    quad_blocks: int
+    lowered_faces: int
+    lowered_steps: int
+    texel_efficiency: float
+    texel_efficiency_level0_chain: float
+    texel_efficiency_chain: float
+    texel_efficiency_atlas: float
+    max_adjustment: float
+    adjust_iterations: int
+    unresolved_extras: int
+    adjusted_samples: int
+    seconds: float
+    pairing_seconds: float
+    layout_seconds: float
+    fill_seconds: float
+    mip_seconds: float
+    def as_dict(self) -> Dict[str, object]: ...
+
+class TextureError:
+    rmse: float
+    psnr: float
+    max_abs: float
+    rmse_linear: float
+    texels: int
+    faces_skipped: int
+    def as_dict(self) -> Dict[str, object]: ...
+
+HAS_OPENIMAGEIO: bool
+
+def _sample(mesh: Mesh, images: Union[Image, Sequence[Image]], options: SampleOptions,
+            face_r: Optional[npt.ArrayLike] = None,
+            progress: Optional[Callable[[float], Optional[bool]]] = None) -> MeshColors: ...
 
 def texture_error(mesh: Mesh, images: Union[Image, Sequence[Image]], colors: MeshColors,
-                  threads: int = 0) -> dict: ...
+                  threads: int = 0) -> TextureError: ...

@@ -10,95 +10,43 @@ import time
 
 import numpy as np
 
-from . import ErrorTarget, Image, Mesh, sample, texture_error
-
-
-def sphere(rings: int = 48, segments: int = 96):
-    """A UV sphere of quads (triangles at the poles) with a seam along u = 0/1: returns the
-    Mesh arrays (positions, face_sizes, corner_vertices, corner_uvs)."""
-    theta = np.linspace(0, np.pi, rings + 1)
-    phi = np.linspace(0, 2 * np.pi, segments, endpoint=False)
-    # Poles are single vertices; ring k (1..rings-1) has `segments` vertices.
-    ring_pos = [np.array([[0, 0, 1.0]])]
-    for k in range(1, rings):
-        t = theta[k]
-        ring_pos.append(np.stack([np.sin(t) * np.cos(phi), np.sin(t) * np.sin(phi), np.full_like(phi, np.cos(t))], 1))
-    ring_pos.append(np.array([[0, 0, -1.0]]))
-    positions = np.concatenate(ring_pos).astype(np.float32)
-
-    def vid(k, s):
-        if k == 0:
-            return 0
-        if k == rings:
-            return 1 + (rings - 1) * segments
-        return 1 + (k - 1) * segments + (s % segments)
-
-    sizes, corners, uvs = [], [], []
-    for k in range(rings):
-        for s in range(segments):
-            u0, u1 = s / segments, (s + 1) / segments
-            v0, v1 = 1 - k / rings, 1 - (k + 1) / rings
-            quad = [(k, s, u0, v0), (k + 1, s, u0, v1), (k + 1, s + 1, u1, v1), (k, s + 1, u1, v0)]
-            if k == 0:
-                quad = [quad[0], quad[1], quad[2]]
-                quad[0] = (0, s, (u0 + u1) / 2, v0)
-            elif k == rings - 1:
-                quad = [quad[0], quad[1], quad[3]]
-                quad[1] = (rings, s, (u0 + u1) / 2, v1)
-            sizes.append(len(quad))
-            for kk, ss, u, v in quad:
-                corners.append(vid(kk, ss))
-                uvs.append((u, v))
-    return positions, np.array(sizes, np.int32), np.array(corners, np.int32), np.array(uvs, np.float32)
-
-
-def painted_texture(width: int = 512, height: int = 256) -> np.ndarray:
-    """An sRGB uint8 texture with smooth gradients, soft spots and a few sharp stripes."""
-    y, x = np.mgrid[0:height, 0:width].astype(np.float32)
-    u, v = (x + 0.5) / width, 1 - (y + 0.5) / height
-    r = 0.5 + 0.4 * np.sin(2 * np.pi * u * 3) * np.cos(np.pi * v * 2)
-    g = 0.5 + 0.35 * np.cos(2 * np.pi * (u * 2 + v))
-    b = 0.3 + 0.6 * v
-    spots = np.exp(-(((u * 8) % 1 - 0.5) ** 2 + ((v * 4) % 1 - 0.5) ** 2) / 0.02)
-    stripes = ((u * 24).astype(int) % 6 == 0) & (v > 0.7)
-    rgb = np.stack([r + 0.4 * spots, g - 0.3 * spots, b], -1)
-    rgb[stripes] = (0.95, 0.9, 0.2)
-    return (np.clip(rgb, 0, 1) * 255 + 0.5).astype(np.uint8)
+from . import Image, Mesh, SampleOptions, sample, texture_error
+from .demo_model import painted_texture, sphere  # noqa: F401 (the demo's input)
+from .pipeline import convert
 
 
 def corner_floor(positions, sizes, corners, uvs, image) -> dict:
     """The floor of a one-color-per-corner method: the texture point-sampled at each corner
     and interpolated across the face (every corner gets its own vertex, r = 0)."""
     split = Mesh(positions[corners], sizes, np.arange(len(corners), dtype=np.int32), uvs)
-    colors = sample(split, [image], "point", 0)
+    colors = sample(split, [image], method="point", resolution=0)
     return texture_error(split, [image], colors)
 
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--method", default="area", choices=["point", "area", "fit"])
-    parser.add_argument("--resolution", default="density", help="an int r, 'density' or 'error:RMSE'")
-    parser.add_argument("--threads", type=int, default=0)
+    defaults = SampleOptions()
+    parser.add_argument("--method", default=defaults.method, choices=["point", "area", "fit"])
+    parser.add_argument("--resolution", default=str(defaults.resolution), help="an int r, 'density' or 'rmse:X'")
+    parser.add_argument("--threads", type=int, default=defaults.threads)
     args = parser.parse_args(argv)
-    res = args.resolution
-    resolution = int(res) if res.isdigit() else ErrorTarget(float(res.split(":", 1)[1])) if res.startswith("error:") else res
+    options = SampleOptions(method=args.method, resolution=args.resolution, threads=args.threads)
 
     positions, sizes, corners, uvs = sphere()
     image = Image(painted_texture(), colorspace="srgb", wrap="repeat")
     mesh = Mesh(positions, sizes, corners, uvs)
-    t0 = time.perf_counter()
-    colors = sample(mesh, [image], args.method, resolution, threads=args.threads)
-    seconds = time.perf_counter() - t0
-    err = texture_error(mesh, [image], colors)
+    result = convert(mesh, [image], options)
+    colors, err, mct = result.colors, result.error, result.texture
     floor = corner_floor(positions, sizes, corners, uvs, image)
     print(f"built-in model: UV sphere, {mesh.input_face_count} faces ({mesh.face_count} internal), "
           f"{mesh.vertex_count} vertices, texture {image.width}x{image.height}")
-    print(f"method={args.method} resolution={args.resolution}: {colors.sample_count} samples, "
-          f"levels r {int(colors.face_r.min())}..{int(colors.face_r.max())}, {seconds:.3f} s")
-    print(f"texture-space error: RMSE {err['rmse']:.3f} / PSNR {err['psnr']:.2f} dB / max {err['max']:.1f} "
-          f"(8-bit sRGB scale, {err['texels']} texels)")
-    print(f"one-color-per-corner floor: RMSE {floor['rmse']:.3f} / PSNR {floor['psnr']:.2f} dB "
-          f"-> {floor['rmse'] / max(err['rmse'], 1e-12):.1f}x lower error")
+    print(f"method={options.method} resolution={options.resolution}: {colors.sample_count} samples, "
+          f"levels r {int(colors.face_r.min())}..{int(colors.face_r.max())}, {result.seconds['sample']:.3f} s")
+    print(f"texture-space error: RMSE {err.rmse:.3f} / PSNR {err.psnr:.2f} dB / max {err.max_abs:.1f} "
+          f"(8-bit sRGB scale, {err.texels} texels)")
+    print(f"one-color-per-corner floor: RMSE {floor.rmse:.3f} / PSNR {floor.psnr:.2f} dB "
+          f"-> {floor.rmse / max(err.rmse, 1e-12):.1f}x lower error")
+    print(f"mesh color texture: {mct!r}, packed in {result.seconds['pack']:.3f} s")
     return 0
 
 

@@ -44,46 +44,46 @@ from __future__ import annotations
 
 import os
 import warnings
-from typing import Callable, Dict, List, Optional, Sequence, Union
+from typing import Callable, List, Optional, Sequence, Union
 
 import numpy as np
 
 from . import _core
+from ._core import TextureOptions, TextureStats
+from ._options import options_with
 
 __all__ = ["MCT", "pack", "read_texture", "colors_from_array", "sample_count"]
 
 _CONTAINERS = ("chain", "atlas", "base")
 
 
-def pack(mesh, colors, *, max_level: Optional[int] = None, max_size: int = 16384, exact: bool = False,
-         adjust_8bit: bool = True, adjust_iterations: int = 32, adjust_margin: float = 2.0 / 255.0,
-         matching_effort: int = 64, threads: int = 0, max_bytes: int = 8 << 30,
-         progress: Optional[Callable[[float], Optional[bool]]] = None) -> "MCT":
+def pack(mesh, colors, options: Optional[TextureOptions] = None, *,
+         progress: Optional[Callable[[float], Optional[bool]]] = None, **overrides) -> "MCT":
     """Packs mesh colors into a mesh color texture (SPEC 5).
 
-    max_level: the coarsest level L stored (None: the smallest face level r_f, where the coarsest
-        face is down to vertex colors); the texture then has L + 1 levels (MCT.levels).
-    max_size: largest width/height of any image (the chain's level 0, the atlas). When the
-        layout does not fit, the faces with the largest r are lowered one level at a time (their
-        colors from mip level 1; stats['lowered_faces'], and a RuntimeWarning says so) -- or,
-        with exact=True, MemoryError.
-    adjust_8bit: adjust the mesh colors of each level so every extra texel c3 = c1 + c2 - c0
-        fits 8 bits ([margin, 1 - margin] where it left [0, 1]), in the shared sample data so every
-        copy of an edge stays identical; bounded by adjust_iterations; stats['max_adjustment'].
-        The float images hold the adjusted colors too (`colors` returns them).
-    matching_effort: budget of the augmenting-path search, in visits per dual-graph edge.
-    threads: 0 = all cores; results do not depend on it. The GIL is released while working.
+    options: a TextureOptions (None: the defaults); keyword overrides change single options,
+        e.g. pack(mesh, colors, max_size=8192). Fields and defaults are the C++ ones
+        (help(meshcolors.TextureOptions)):
+        max_level: the coarsest level L stored (None: the smallest face level r_f, where the
+            coarsest face is down to vertex colors); the texture then has L + 1 levels.
+        max_size: largest width/height of any image. When the layout does not fit, the faces
+            with the largest r are lowered one level at a time (their colors from mip level 1;
+            stats.lowered_faces, and a RuntimeWarning says so) -- or, with exact=True, MemoryError.
+        adjust_8bit: adjust the mesh colors of each level so every extra texel c3 = c1 + c2 - c0
+            fits 8 bits, in the shared sample data so every copy of an edge stays identical;
+            stats.max_adjustment. The float images hold the adjusted colors too.
+        matching_effort: budget of the augmenting-path search, in visits per dual-graph edge.
     progress: called with the fraction done; return False to cancel (meshcolors.Cancelled).
+    The GIL is released while working; results do not depend on options.threads.
     Raises ValueError on bad input, MemoryError when it cannot fit max_size or max_bytes.
     """
-    lv = -1 if max_level is None else int(max_level)
-    mct = MCT(_core._pack(mesh, colors, lv, int(max_size), bool(exact), bool(adjust_8bit), int(adjust_iterations),
-                          float(adjust_margin), int(matching_effort), int(threads), int(max_bytes), progress))
+    o = options_with(TextureOptions, options, overrides)
+    mct = MCT(_core._pack(mesh, colors, o, progress))
     s = mct.stats
-    if s["lowered_steps"]:
-        warnings.warn(f"pack: the texture did not fit max_size = {max_size}; lowered the largest faces' resolution "
-                      f"{s['lowered_steps']} time(s) ({s['lowered_faces']} face-levels); pass exact=True to get an "
-                      "error instead", RuntimeWarning, stacklevel=2)
+    if s.lowered_steps:
+        warnings.warn(f"pack: the texture did not fit max_size = {o.max_size}; lowered the largest faces' "
+                      f"resolution {s.lowered_steps} time(s) ({s.lowered_faces} face-levels); pass exact=True "
+                      "to get an error instead", RuntimeWarning, stacklevel=2)
     return mct
 
 
@@ -183,13 +183,19 @@ class MCT:
         return self._core.atlas_offsets
 
     @property
-    def stats(self) -> Dict[str, object]:
-        """Packing figures: paired_fraction (triangles in shared-edge pairs), texel_efficiency
-        (unique level-0 samples / texels of the base image), texel_efficiency_level0
-        {'base', 'atlas', 'chain'}, texel_efficiency_chain {'chain', 'atlas'} (all levels' unique
-        samples / all texels of that container), max_adjustment, unresolved_extras,
-        lowered_faces, block counts, seconds (and the phases')."""
+    def stats(self) -> TextureStats:
+        """Packing figures (TextureStats): paired_fraction (triangles in shared-edge pairs),
+        texel_efficiency (unique level-0 samples / texels of the base image; the atlas's level-0
+        region is that image), texel_efficiency_level0_chain (against the chain's level 0),
+        texel_efficiency_chain and texel_efficiency_atlas (all levels' unique samples / all texels
+        of that container), max_adjustment, unresolved_extras, lowered_faces, block counts,
+        seconds (and the phases')."""
         return self._core.stats
+
+    @property
+    def block_count(self) -> int:
+        """Number of blocks in the layout."""
+        return int(self._core.block_count)
 
     def _size(self, level: int, container: str):
         if container == "base":
@@ -297,11 +303,6 @@ class MCT:
         return float(self._core.seam_error(int(level), container, images, bool(u8), int(points_per_segment),
                                            bool(u8), int(threads)))
 
-    def claims(self, level: int = 0, container: str = "chain"):
-        """(count, owner): (H, W) int32 number of blocks claiming each texel (its faces' lattice
-        and extra texels) and the block that does (-1: none), row 0 at top."""
-        return self._core.claims(container, int(level))
-
     # -- files -------------------------------------------------------------------------------
     def write(self, path: Union[str, os.PathLike], container: Optional[str] = None) -> List[str]:
         """Writes image files (OpenImageIO) and returns their paths.
@@ -335,4 +336,4 @@ class MCT:
         w, h = (int(v) for v in self.level_sizes[0])
         s = self.stats
         return (f"<MCT {self.mesh.face_count} faces, {self.levels} levels, base {w}x{h}, "
-                f"paired {s['paired_fraction']:.1%}, efficiency {s['texel_efficiency']:.1%}>")
+                f"paired {s.paired_fraction:.1%}, efficiency {s.texel_efficiency:.1%}>")

@@ -2,7 +2,7 @@
 preview) as subprocesses and read back a JSON written by the Blender-side script.
 
 Skips (with the reason) when Blender is not installed, when the compiled core is not built, and
-when ../shared/data (spot, blub) is absent. MESHCOLORS_PYTHONPATH points the add-on at another
+ MESHCOLORS_PYTHONPATH points the add-on at another
 build of the core; BLENDER names the executable.
 """
 import glob
@@ -14,7 +14,7 @@ import subprocess
 import pytest
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-DATA = os.path.join(os.path.dirname(REPO), "shared", "data")
+DATA = os.path.join(REPO, "tests", "data")  # public-domain models kept in the repo
 SCRIPTS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "scripts")
 BLENDER = os.environ.get("BLENDER") or shutil.which("blender")
 XVFB = shutil.which("xvfb-run")
@@ -46,7 +46,7 @@ requires_core = pytest.mark.skipif(not core_built(), reason="the compiled core p
 def data_file(*parts):
     path = os.path.join(DATA, *parts)
     if not os.path.exists(path):
-        pytest.skip("test model %s is absent (expected beside the repo in ../shared/data)" % os.path.join(*parts))
+        raise FileNotFoundError("test model %s is missing from tests/data (it is part of the repository)" % path)
     return path
 
 

@@ -82,7 +82,7 @@ def test_zip_builds_and_installs(tmp_path):
             "bpy.ops.wm.read_factory_settings(use_empty=True)\n" % (legacy, str(scripts)))
     if core_has_pack():
         code += ("o = demo.demo_scene()[1]\n"
-                 "f = mesh_colors.convert_object(o, resolution='fixed', fixed_r=2)\n"
+                 "f = mesh_colors.convert_object(o, resolution=2)\n"
                  "print('STATUS', f['status'], f['message'])\n"
                  "assert f['status'] == 'done'\n")
     else:

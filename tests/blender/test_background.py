@@ -37,7 +37,7 @@ def blub(tmp_path_factory):
 def _report(name, res):
     f = res["figures"]
     print("\n%s: %s samples, %.2f s (wall %.2f s), texture PSNR %s dB, render PSNR %s dB" % (
-        name, f.get("samples"), f.get("seconds", 0), res["convert_wall_seconds"], f.get("error_psnr"),
+        name, f.get("samples"), f.get("total_seconds", 0), res["convert_wall_seconds"], f.get("error_psnr"),
         ", ".join("%.2f" % p for p in res["render"]["psnr"])))
 
 
@@ -59,7 +59,8 @@ def test_stores_result_on_object(model, request):
     n = res["faces"]
     assert res["attributes"]["mc_r"] == ["FACE", "INT", n]
     assert res["attributes"]["mc_u_d"][:2] == ["FACE", "FLOAT2"]
-    assert res["attributes"]["mc_u_s"][:2] == ["CORNER", "FLOAT2"]
+    # a 3D vector: since Blender 3.5 every 2D corner attribute is a UV map
+    assert res["attributes"]["mc_u_s"][:2] == ["CORNER", "FLOAT_VECTOR"]
     node = res["converted_node"]
     assert node["interpolation"] == "Linear" and node["uv_map"] == "MeshColors"
     assert node["packed"] and node["is_float"] and node["colorspace"] in ("Linear", "Linear Rec.709")
@@ -88,7 +89,7 @@ def test_unchanged_rerun_is_skipped(spot):
     assert spot["op_unchanged"] == ["CANCELLED"]
     assert "spot_triangulated" in spot["op_unchanged_last_run"]
     assert spot["op_fixed"] == ["FINISHED"]
-    assert spot["op_fixed_figures"]["r_max"] == 2 and spot["op_fixed_figures"]["resolution"] == "fixed"
+    assert spot["op_fixed_figures"]["r_max"] == 2 and spot["op_fixed_figures"]["resolution"] == "2"
 
 
 def test_undo_restores_object(spot):
@@ -150,6 +151,7 @@ def test_export_from_reloaded_blend(spot, tmp_path):
     res, _ = run_blender("bg_export_reloaded.py", [tmp_path / "r.json", tmp_path / "out"],
                          blend=os.path.join(spot["dir"], "spot.blend"))
     assert res["op"] == ["FINISHED"]
-    for f in ("_level0.exr", "_atlas.exr", "_mct.json"):
-        assert "spot_triangulated" + f in res["files"], res["files"]
-    assert res["exr_matches_stored"]
+    assert "spot_triangulated_mct.json" in res["files"], res["files"]
+    assert res["listing"] == ["atlas.png", "base.png", "chain.exr", "chain.tif"], res["listing"]
+    # the file holds the texture packed from the stored samples (to half precision)
+    assert res["exr_max_difference"] is not None and res["exr_max_difference"] <= 2e-3

@@ -31,7 +31,7 @@ def test_every_method_and_policy(methods):
 def test_operator_uses_panel_settings(methods):
     assert methods["op"] == ["FINISHED"]
     f = methods["op_figures"]
-    assert f["method"] == "fit" and f["resolution"] == "error"
+    assert f["method"] == "fit" and f["resolution"] == "rmse:4.0"
 
 
 def test_bad_options_raise_clearly(methods):

@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "meshcolors/meshcolors.h"
+#include "meshcolors/texture.h"
 
 namespace meshcolors::testing {
 

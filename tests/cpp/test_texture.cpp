@@ -12,6 +12,7 @@
 #include <string>
 
 #include "lattice.h"
+#include "texture_internal.h"
 #include "test_helpers.h"
 
 using namespace meshcolors;
@@ -382,7 +383,7 @@ TEST(Texture, SaturatedColorsForceTheAdjustment) {
   EXPECT_EQ(t.stats.unresolved_extras, 0u);
   // Every extra texel is storable in 8 bits.
   for (int l = 0; l < t.level_count; ++l)
-    for (const ExtraTexel& e : t.extras[l]) {
+    for (const ExtraTexel& e : t.texel_rules->extras[l]) {
       const TextureImage& img = t.levels[l];
       const float* v = &img.texels[(size_t(img.height - 1 - e.y) * img.width + e.x) * 4];
       for (int k = 0; k < 4; ++k) {
@@ -551,7 +552,7 @@ class TextureModels : public ::testing::TestWithParam<const char*> {};
 TEST_P(TextureModels, PairingSeamsAndFootprints) {
   const std::string path = data_dir() + "/" + GetParam();
   MeshData d;
-  if (!load_obj(path, d)) GTEST_SKIP() << "test model not found: " << path << " (../shared/data is absent)";
+  ASSERT_TRUE(load_obj(path, d)) << "test model missing or unreadable: " << path << " (tests/data is part of the repository)";
   Mesh mesh = build_mesh(d.input());
   for (int r : {2, 3}) {
     const MeshColors c = random_colors(mesh, uniform_r(mesh, r), 15, r == 2);

@@ -40,7 +40,7 @@ def test_mixed_quads_triangles_and_ngons():
 def test_sample_arrays_and_evaluate():
     mesh = mc.Mesh(*cube())
     image = mc.Image(noise_image(), "srgb")
-    colors = mc.sample(mesh, [image], "area", 3)
+    colors = mc.sample(mesh, [image], method="area", resolution=3)
     S = 8
     assert colors.sample_count == mesh.vertex_count + mesh.edge_count * (S - 1) + mesh.face_count * (S - 1) ** 2
     assert colors.vertex_colors.shape == (8, 4)
@@ -49,7 +49,7 @@ def test_sample_arrays_and_evaluate():
     assert np.shares_memory(colors.colors, colors.vertex_colors)
     assert list(colors.face_r) == [3] * 6
     stats = colors.stats
-    assert stats["samples"] == colors.sample_count and stats["seconds"] > 0
+    assert stats.samples == colors.sample_count and stats.seconds > 0
     # Corners of each face evaluate to the vertex colors.
     faces = np.repeat(np.arange(6, dtype=np.uint32), 4)
     coords = np.tile(np.array([[0, 0], [1, 0], [1, 1], [0, 1]], np.float32), (6, 1))
@@ -66,7 +66,7 @@ def test_sample_arrays_and_evaluate():
 
 def test_mip_levels():
     mesh = mc.Mesh(*cube())
-    colors = mc.sample(mesh, [mc.Image(noise_image(), "srgb")], "area", 3)
+    colors = mc.sample(mesh, [mc.Image(noise_image(), "srgb")], method="area", resolution=3)
     for level in range(0, 6):
         m = colors.mip(level)
         S = max(8 >> level, 1)
@@ -80,20 +80,20 @@ def test_resolution_policies():
     positions, sizes, corners, uvs = grid(4)
     mesh = mc.Mesh(positions, sizes, corners, uvs)
     image = mc.Image(noise_image(128, 128), "srgb")
-    dens = mc.sample(mesh, [image], "area", "density", max_r=8)
+    dens = mc.sample(mesh, [image], method="area", resolution="density", max_r=8)
     # Each triangle's longest UV edge spans 128 * sqrt(2) / 4 = 45 texels -> S = 64.
     assert set(dens.face_r) == {6}
-    assert set(mc.sample(mesh, [image], "area", "density", max_r=4).face_r) == {4}
+    assert set(mc.sample(mesh, [image], method="area", resolution="density", max_r=4).face_r) == {4}
     flat = mc.Image(np.full((64, 64, 3), 128, np.uint8))
-    target = mc.sample(mesh, [flat], "area", mc.ErrorTarget(rmse=0.5))
+    target = mc.sample(mesh, [flat], method="area", resolution=mc.ErrorTarget(rmse=0.5))
     assert set(target.face_r) == {0}  # flat content needs vertex colors only
-    busy = mc.sample(mesh, [image], "area", mc.ErrorTarget(rmse=0.5))
+    busy = mc.sample(mesh, [image], method="area", resolution=mc.ErrorTarget(rmse=0.5))
     assert busy.face_r.min() > 0
     for bad in ["dense", 11, -1, 2.5, True]:
         with pytest.raises(ValueError):
-            mc.sample(mesh, [image], "area", bad)
+            mc.sample(mesh, [image], method="area", resolution=bad)
     with pytest.raises(ValueError):
-        mc.sample(mesh, [image], "bogus", 2)
+        mc.sample(mesh, [image], method="bogus", resolution=2)
 
 
 def test_several_images_and_wrap_modes():
@@ -102,15 +102,15 @@ def test_several_images_and_wrap_modes():
     mesh = mc.Mesh(positions, sizes, corners, uvs * 3 - 1, face_image=face_image)
     red = mc.Image(np.tile(np.array([255, 0, 0], np.uint8), (8, 8, 1)))
     blue = mc.Image(np.tile(np.array([0, 0, 255], np.uint8), (8, 8, 1)), wrap="mirror")
-    colors = mc.sample(mesh, [red, blue], "area", 2)
+    colors = mc.sample(mesh, [red, blue], method="area", resolution=2)
     interior = colors.face_colors.reshape(8, 3, 4)
     np.testing.assert_allclose(interior[0::2, :, :3], np.tile([1, 0, 0], (4, 3, 1)), atol=1e-6)
     np.testing.assert_allclose(interior[1::2, :, :3], np.tile([0, 0, 1], (4, 3, 1)), atol=1e-6)
     with pytest.raises(ValueError):
-        mc.sample(mesh, [red], "area", 2)  # face 1 wants image 1
+        mc.sample(mesh, [red], method="area", resolution=2)  # face 1 wants image 1
     for wrap in ("repeat", "mirror", "clamp"):
         im = mc.Image(noise_image(16, 16), wrap=wrap)
-        c = mc.sample(mesh, [im, im], "area", 1)
+        c = mc.sample(mesh, [im, im], method="area", resolution=1)
         assert np.isfinite(c.colors).all()
 
 
@@ -139,10 +139,10 @@ def test_progress_cancel_and_gil_release():
     mesh = mc.Mesh(positions, sizes, corners, uvs)
     image = mc.Image(noise_image(256, 256))
     seen = []
-    mc.sample(mesh, [image], "fit", 5, progress=lambda f: seen.append(f))
+    mc.sample(mesh, [image], method="fit", resolution=5, progress=lambda f: seen.append(f))
     assert seen and seen[-1] == 1.0 and seen == sorted(seen)
     with pytest.raises(mc.Cancelled):
-        mc.sample(mesh, [image], "area", 5, progress=lambda f: False)
+        mc.sample(mesh, [image], method="area", resolution=5, progress=lambda f: False)
 
     class Boom(Exception):
         pass
@@ -151,7 +151,7 @@ def test_progress_cancel_and_gil_release():
         raise Boom()
 
     with pytest.raises(Boom):
-        mc.sample(mesh, [image], "area", 5, progress=explode)
+        mc.sample(mesh, [image], method="area", resolution=5, progress=explode)
     # Another Python thread runs while the sampler works (the GIL is released).
     ticks = []
     stop = threading.Event()
@@ -163,7 +163,7 @@ def test_progress_cancel_and_gil_release():
 
     t = threading.Thread(target=ticker)
     t.start()
-    mc.sample(mesh, [image], "fit", 6, threads=1)
+    mc.sample(mesh, [image], method="fit", resolution=6, threads=1)
     stop.set()
     t.join()
     assert len(ticks) > 3
@@ -174,8 +174,8 @@ def test_threads_do_not_change_results():
     mesh = mc.Mesh(positions, sizes, corners, uvs)
     image = mc.Image(noise_image(128, 128))
     for method in ("point", "area", "fit"):
-        a = mc.sample(mesh, [image], method, 4, threads=1).colors
-        b = mc.sample(mesh, [image], method, 4, threads=2).colors
+        a = mc.sample(mesh, [image], method=method, resolution=4, threads=1).colors
+        b = mc.sample(mesh, [image], method=method, resolution=4, threads=2).colors
         assert np.array_equal(a, b)
 
 
@@ -183,7 +183,7 @@ def test_texture_error_of_exact_colors_is_zero():
     positions, sizes, corners, uvs = grid(3, uv_scale=0.5, uv_offset=0.25)
     mesh = mc.Mesh(positions, sizes, corners, uvs)
     flat = mc.Image(np.full((32, 32, 3), 77, np.uint8))
-    colors = mc.sample(mesh, [flat], "area", 2)
+    colors = mc.sample(mesh, [flat], method="area", resolution=2)
     err = mc.texture_error(mesh, [flat], colors)
-    assert err["texels"] == 16 * 16 + 2 * 3 * 16 - 0 or err["texels"] > 0
-    assert err["rmse"] < 1e-3 and err["psnr"] > 100
+    assert err.texels == 16 * 16 + 2 * 3 * 16 - 0 or err.texels > 0
+    assert err.rmse < 1e-3 and err.psnr > 100

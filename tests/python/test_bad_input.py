@@ -39,7 +39,7 @@ def test_zero_area_faces(arrays):
     # Documented fallback: kept, counted, still sampled to finite colors.
     mesh = mc.Mesh(positions, sizes, corners, flat_uv, allow_degenerate=True)
     assert mesh.degenerate_faces == 1
-    colors = mc.sample(mesh, [mc.Image(noise_image())], "fit", 2)
+    colors = mc.sample(mesh, [mc.Image(noise_image())], method="fit", resolution=2)
     assert np.isfinite(colors.colors).all()
     p = positions.copy()
     p[:, 1] = 0  # every face collapses to a line in 3D
@@ -47,7 +47,7 @@ def test_zero_area_faces(arrays):
         mc.Mesh(p, sizes, corners, uvs)
     mesh = mc.Mesh(p, sizes, corners, uvs, allow_degenerate=True)
     for method in ("point", "area", "fit"):
-        assert np.isfinite(mc.sample(mesh, [mc.Image(noise_image())], method, 2).colors).all()
+        assert np.isfinite(mc.sample(mesh, [mc.Image(noise_image())], method=method, resolution=2).colors).all()
 
 
 def test_indices_out_of_range(arrays):
@@ -100,7 +100,7 @@ def test_missing_and_unreadable_images(tmp_path):
     with pytest.raises(ValueError):
         mc.Image(np.zeros((2, 2, 3), np.uint8), colorspace="cmyk")
     with pytest.raises(ValueError):
-        mc.sample(mc.Mesh(*grid(1)), [], "area", 1)
+        mc.sample(mc.Mesh(*grid(1)), [], method="area", resolution=1)
 
 
 def test_image_round_trip_through_a_file(tmp_path):
@@ -123,12 +123,12 @@ def test_resolution_too_large_for_memory():
     image = mc.Image(noise_image())
     t = time.perf_counter()
     with pytest.raises(MemoryError, match="GiB"):
-        mc.sample(mesh, [image], "area", 10, max_bytes=1 << 30)
+        mc.sample(mesh, [image], method="area", resolution=10, max_bytes=1 << 30)
     with pytest.raises(MemoryError):
-        mc.sample(mesh, [image], "fit", 10, max_bytes=64 << 20)
+        mc.sample(mesh, [image], method="fit", resolution=10, max_bytes=64 << 20)
     assert time.perf_counter() - t < 5  # refused up front, not after trying
     with pytest.raises(ValueError):
-        mc.sample(mesh, [image], "area", "density", max_r=11)
+        mc.sample(mesh, [image], method="area", resolution="density", max_r=11)
 
 
 def test_uvs_far_outside_the_unit_square():
@@ -137,17 +137,17 @@ def test_uvs_far_outside_the_unit_square():
     for offset in (1e3, -1e5, 1e6):
         mesh = mc.Mesh(positions, sizes, corners, uvs * 0.25 + np.float32(offset))
         for method in ("point", "area", "fit"):
-            colors = mc.sample(mesh, [image], method, 3)
+            colors = mc.sample(mesh, [image], method=method, resolution=3)
             assert np.isfinite(colors.colors).all()
             assert colors.colors.min() >= 0 and colors.colors.max() <= 1
     # A face spanning a million repeats of the texture stays bounded in time.
     huge = uvs * np.float32(1e6)
     mesh = mc.Mesh(positions, sizes, corners, huge)
     t = time.perf_counter()
-    colors = mc.sample(mesh, [image], "area", "density")
+    colors = mc.sample(mesh, [image], method="area", resolution="density")
     err = mc.texture_error(mesh, [image], colors)
     assert time.perf_counter() - t < 30
-    assert err["faces_skipped"] == mesh.face_count
+    assert err.faces_skipped == mesh.face_count
 
 
 finite = st.one_of(st.floats(-1e6, 1e6, width=32), st.sampled_from([np.nan, np.inf, -np.inf, 2.0 ** 100, 0.0]))
@@ -175,7 +175,7 @@ def test_random_arrays_never_crash(nv, sizes, data, method, r):
         return
     image = mc.Image(noise_image(4, 4))
     try:
-        colors = mc.sample(mesh, [image], method, r)
+        colors = mc.sample(mesh, [image], method=method, resolution=r)
     except ValueError as exc:
         assert r < 0, exc  # only the negative level is invalid here
         return
@@ -185,5 +185,5 @@ def test_random_arrays_never_crash(nv, sizes, data, method, r):
     coords = data.draw(hnp.arrays(np.float32, (q, 2), elements=st.floats(-2, 2, width=32)))
     assert np.isfinite(colors.evaluate(faces, coords)).all()
     err = mc.texture_error(mesh, [image], colors)
-    assert err["rmse"] >= 0
+    assert err.rmse >= 0
     assert colors.mip(data.draw(st.integers(0, 6))).sample_count > 0

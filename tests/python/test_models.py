@@ -11,14 +11,14 @@ def spot_errors(spot):
     table = {}
     for r in range(0, 6):
         for method in ("point", "area", "fit"):
-            colors = mc.sample(mesh, [image], method, r)
+            colors = mc.sample(mesh, [image], method=method, resolution=r)
             table[method, r] = mc.texture_error(mesh, [image], colors)
     return table
 
 
 def test_error_falls_as_r_rises(spot_errors):
     for method in ("point", "area", "fit"):
-        rmse = [spot_errors[method, r]["rmse"] for r in range(6)]
+        rmse = [spot_errors[method, r].rmse for r in range(6)]
         assert all(b < a for a, b in zip(rmse, rmse[1:])), (method, rmse)
         assert rmse[5] < rmse[0] / 10
 
@@ -27,18 +27,18 @@ def test_fit_area_point_ordering(spot_errors):
     for r in range(6):
         p, a, f = (spot_errors[m, r] for m in ("point", "area", "fit"))
         # In linear light, the measure fit minimises, the order is strict: fit <= area <= point.
-        assert f["rmse_linear"] <= a["rmse_linear"] <= p["rmse_linear"], r
+        assert f.rmse_linear <= a.rmse_linear <= p.rmse_linear, r
         # On the 8-bit sRGB scale area still beats point everywhere; fit, the optimum in linear
         # light, comes within 2.5% of area at low r (sRGB weighs dark errors more) and wins above.
-        assert a["rmse"] <= p["rmse"], r
-        assert f["rmse"] <= p["rmse"], r
-        assert f["rmse"] <= a["rmse"] * 1.025, r
-    assert spot_errors["fit", 5]["rmse"] < spot_errors["area", 5]["rmse"]
+        assert a.rmse <= p.rmse, r
+        assert f.rmse <= p.rmse, r
+        assert f.rmse <= a.rmse * 1.025, r
+    assert spot_errors["fit", 5].rmse < spot_errors["area", 5].rmse
 
 
 def test_spot_has_shared_seams(spot):
     mesh, image = spot
-    colors = mc.sample(mesh, [image], "area", 3)
+    colors = mc.sample(mesh, [image], method="area", resolution=3)
     assert mesh.boundary_edges == 0 and mesh.nonmanifold_edges == 0
     S = 8
     assert colors.sample_count == mesh.vertex_count + mesh.edge_count * (S - 1) + mesh.face_count * (S - 1) * (S - 2) // 2
@@ -81,10 +81,10 @@ def edge_queries(mesh, steps):
 def test_blub_quads_and_policies(blub_quads):
     mesh, image = blub_quads
     assert set(mesh.face_sizes) == {4}
-    dens = mc.sample(mesh, [image], "area", "density", max_r=6)
-    target = mc.sample(mesh, [image], "area", mc.ErrorTarget(rmse=3.0), max_r=6)
+    dens = mc.sample(mesh, [image], method="area", resolution="density", max_r=6)
+    target = mc.sample(mesh, [image], method="area", resolution=mc.ErrorTarget(rmse=3.0), max_r=6)
     e_d = mc.texture_error(mesh, [image], dens)
     e_t = mc.texture_error(mesh, [image], target)
-    assert e_d["rmse"] < 3.0
+    assert e_d.rmse < 3.0
     assert target.sample_count < dens.sample_count
-    assert e_t["rmse"] < 4.5
+    assert e_t.rmse < 4.5

@@ -34,7 +34,7 @@ def check(mesh, image, colors, lo, hi, tol=1e-5):
     span = max(1.0, hi - lo)
     assert c[:, :3].min() >= lo - tol * span and c[:, :3].max() <= hi + tol * span
     e = mc.texture_error(mesh, [image], colors)
-    assert np.isfinite(e["rmse"]) and np.isfinite(e["max"])
+    assert np.isfinite(e.rmse) and np.isfinite(e.max_abs)
     return e
 
 
@@ -45,8 +45,8 @@ def test_slivers_stay_exact_on_affine(angle):
     img = affine_image()
     for m in ("point", "area", "fit"):
         for r in (0, 4, "density"):
-            e = check(mesh, img, mc.sample(mesh, img, m, r, threads=2), 0.0, 1.0)
-            assert e["rmse"] <= 0.05, (m, r, e)
+            e = check(mesh, img, mc.sample(mesh, img, method=m, resolution=r, threads=2), 0.0, 1.0)
+            assert e.rmse <= 0.05, (m, r, e)
 
 
 @pytest.mark.parametrize("scale", [1e-8, 1e8])
@@ -55,8 +55,8 @@ def test_coordinate_scale_does_not_matter(scale):
     P = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], np.float64)
     UV = [[0.1, 0.1], [0.9, 0.1], [0.1, 0.9]]
     for m in METHODS:
-        a = mc.sample(tri_mesh(P, UV), img, m, 3).colors
-        b = mc.sample(tri_mesh(P * scale, UV), img, m, 3).colors
+        a = mc.sample(tri_mesh(P, UV), img, method=m, resolution=3).colors
+        b = mc.sample(tri_mesh(P * scale, UV), img, method=m, resolution=3).colors
         assert np.abs(a - b).max() <= 1e-5
 
 
@@ -65,13 +65,13 @@ def test_far_uvs_match_the_origin():
     P = [[0, 0, 0], [1, 0, 0], [0, 1, 0]]
     base = np.array([[0.25, 0.25], [0.75, 0.25], [0.25, 0.75]])
     for m in METHODS:
-        a = mc.sample(tri_mesh(P, base), img, m, 4).colors
-        b = mc.sample(tri_mesh(P, base + 1e6), img, m, 4).colors
+        a = mc.sample(tri_mesh(P, base), img, method=m, resolution=4).colors
+        b = mc.sample(tri_mesh(P, base + 1e6), img, method=m, resolution=4).colors
         assert np.abs(a - b).max() <= 1e-5, m
     t0 = time.perf_counter()
     huge = tri_mesh(P, [[-3e7, 1e7], [3e7, 1e7], [0, 3e7]])
     for m in METHODS:
-        check(huge, img, mc.sample(huge, img, m, 3), 0.0, 1.0)
+        check(huge, img, mc.sample(huge, img, method=m, resolution=3), 0.0, 1.0)
     assert time.perf_counter() - t0 < 30
 
 
@@ -80,14 +80,14 @@ def test_tiny_and_wide_textures():
     one = mc.Image(np.array([[[200, 10, 30, 255]]], np.uint8), "srgb", "repeat")
     for m in METHODS:
         for r in (0, 3):
-            assert check(mesh, one, mc.sample(mesh, one, m, r), 0.0, 1.0)["rmse"] <= 1e-3
+            assert check(mesh, one, mc.sample(mesh, one, method=m, resolution=r), 0.0, 1.0).rmse <= 1e-3
     u = (np.arange(16384) + 0.5) / 16384
     px = np.zeros((1, 16384, 4), np.float32)
     px[0, :, 0], px[0, :, 1], px[0, :, 2], px[0, :, 3] = 0.1 + 0.8 * u, 0.9 - 0.7 * u, 0.5, 1
     wide = mc.Image(px, "linear", "clamp")
     for m in ("point", "area", "fit"):
-        e = check(mesh, wide, mc.sample(mesh, wide, m, 2, threads=2), 0.0, 1.0)
-        assert e["rmse"] <= 0.05
+        e = check(mesh, wide, mc.sample(mesh, wide, method=m, resolution=2, threads=2), 0.0, 1.0)
+        assert e.rmse <= 0.05
 
 
 @pytest.mark.parametrize("method", METHODS)
@@ -101,13 +101,13 @@ def test_hdr_source_clamped_and_packed(method):
     corners = np.array([0, 1, 4, 0, 4, 3, 1, 2, 5, 1, 5, 4, 3, 4, 7, 3, 7, 6, 4, 5, 8, 4, 8, 7], np.int32)
     mesh = mc.Mesh(P, np.full(8, 3, np.int32), corners, P[corners, :2].copy())
     for res in (0, 3, mc.ErrorTarget(1.0)):
-        colors = mc.sample(mesh, img, method, res, threads=2)
+        colors = mc.sample(mesh, img, method=method, resolution=res, threads=2)
         check(mesh, img, colors, float(rgb.min()), float(rgb.max()))
         mct = mc.pack(mesh, colors, adjust_8bit=False)
         assert np.isfinite(mct.level(0)).all()
         assert mct.seam_error(0) <= 1e-5 * 1e4
         mct8 = mc.pack(mesh, colors)  # the 8-bit adjustment on HDR data: bounded, finite
-        assert np.isfinite(mct8.stats["max_adjustment"]) and np.isfinite(mct8.colors.colors).all()
+        assert np.isfinite(mct8.stats.max_adjustment) and np.isfinite(mct8.colors.colors).all()
 
 
 def test_non_manifold_edge_packs_without_seams():
@@ -121,7 +121,7 @@ def test_non_manifold_edge_packs_without_seams():
     img = mc.Image((np.random.default_rng(0).random((64, 64, 4)) * 255).astype(np.uint8), "srgb", "repeat")
     for m in METHODS:
         for r in (0, 2, 4):
-            mct = mc.pack(mesh, mc.sample(mesh, img, m, r))
+            mct = mc.pack(mesh, mc.sample(mesh, img, method=m, resolution=r))
             assert mct.seam_error(0) <= 1e-5, (m, r)
             assert mct.seam_error(0, u8=True) * 255 <= 2.0, (m, r)
 
@@ -135,10 +135,10 @@ def test_badly_conditioned_fit_bounded():
     mesh = mc.Mesh(P, np.full(2 * n, 3, np.int32), corners, P[corners, :2].copy(), allow_degenerate=True)
     img = mc.Image((np.random.default_rng(5).random((64, 64, 4)) * 255).astype(np.uint8), "srgb", "repeat")
     for r in (0, 3, "density"):
-        area = mc.sample(mesh, img, "area", r)
-        fit = mc.sample(mesh, img, "fit", r, fit_iterations=40)
-        assert fit.stats["fit_iterations"] <= 40
+        area = mc.sample(mesh, img, method="area", resolution=r)
+        fit = mc.sample(mesh, img, method="fit", resolution=r, fit_iterations=40)
+        assert fit.stats.fit_iterations <= 40
         ea, ef = check(mesh, img, area, 0, 1), check(mesh, img, fit, 0, 1)
-        assert ef["rmse_linear"] <= ea["rmse_linear"] * 1.001 + 1e-3
+        assert ef.rmse_linear <= ea.rmse_linear * 1.001 + 1e-3
         mct = mc.pack(mesh, fit, adjust_8bit=False)
         assert mct.seam_error(0) <= 1e-5

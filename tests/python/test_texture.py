@@ -1,5 +1,5 @@
 """Mesh color textures (Yuksel 2017) from Python: pack, the reference sampler, seams, footprints,
-files. Generated meshes always; spot and blub from ../shared/data when present."""
+files. Generated meshes always; spot and blub from tests/data."""
 import os
 import pathlib
 
@@ -8,7 +8,7 @@ import pytest
 
 import meshcolors as mc
 
-DATA = pathlib.Path(__file__).resolve().parents[2].parent / "shared" / "data"
+DATA = pathlib.Path(__file__).resolve().parents[1] / "data"
 
 
 # -- meshes and colors -----------------------------------------------------------------------
@@ -58,7 +58,7 @@ def random_colors(mesh, r, seed=0, saturated=False):
 def load_model(name):
     path = DATA / name
     if not path.exists():
-        pytest.skip(f"test model {path} not found (the shared data folder ../shared/data is absent)")
+        raise FileNotFoundError(f"test model {path} is missing from tests/data (it is part of the repository)")
     d = mc.load_obj(str(path))
     return mc.Mesh(d["positions"], d["face_sizes"], d["corner_vertices"], d["corner_uvs"])
 
@@ -93,18 +93,8 @@ def max_seam(mct, container, u8=False):
     return max(mct.seam_error(lvl, container, u8=u8) for lvl in range(mct.levels))
 
 
-def max_claims(mct):
-    worst = 0
-    for container in ("chain", "atlas"):
-        for lvl in range(mct.levels):
-            count, owner = mct.claims(lvl, container)
-            worst = max(worst, int(count.max()))
-    count, _ = mct.claims(0, "base")
-    return max(worst, int(count.max()))
-
-
 def check_all(mct):
-    assert max_claims(mct) <= 1
+    # (No block claims another's texels: tests/cpp/test_texture.cpp, texture_claims is internal.)
     for container in ("chain", "atlas"):
         assert exactness(mct, container) <= 1e-6
         assert max_seam(mct, container) <= 1e-5
@@ -116,7 +106,7 @@ def test_uniform_triangles_pair_perfectly_and_are_exact():
     mesh = grid(6)
     mct = mc.pack(mesh, random_colors(mesh, 3))
     s = mct.stats
-    assert s["paired_fraction"] == 1.0 and s["matching_maximum"]
+    assert s.paired_fraction == 1.0 and s.matching_maximum
     assert mct.levels == 4
     assert np.all(mct.corner_us % 8 == 0)
     assert np.all(mct.face_ud % 1 == 0.5)
@@ -127,7 +117,7 @@ def test_mixed_triangles_and_quads():
     for kind in ("quad", "mixed"):
         mesh = grid(5, kind)
         mct = mc.pack(mesh, random_colors(mesh, 2, seed=1))
-        assert mct.stats["quad_blocks"] > 0
+        assert mct.stats.quad_blocks > 0
         check_all(mct)
 
 
@@ -149,8 +139,8 @@ def test_unpairable_triangles():
     for r in (1, 3):
         mct = mc.pack(mesh, random_colors(mesh, r, seed=3))
         s = mct.stats
-        assert s["paired_fraction"] == 0.0
-        assert s["unshared_pairs"] + s["lone_triangles"] > 0
+        assert s.paired_fraction == 0.0
+        assert s.unshared_pairs + s.lone_triangles > 0
         check_all(mct)
 
 
@@ -199,10 +189,10 @@ def test_saturated_colors_force_the_8bit_adjustment():
     colors = random_colors(mesh, r, seed=5, saturated=True)
     mct = mc.pack(mesh, colors)
     s = mct.stats
-    assert s["max_adjustment"] > 0 and s["unresolved_extras"] == 0
+    assert s.max_adjustment > 0 and s.unresolved_extras == 0
     check_all(mct)
     raw = mc.pack(mesh, colors, adjust_8bit=False)
-    assert raw.stats["max_adjustment"] == 0
+    assert raw.stats.max_adjustment == 0
     assert max_seam(raw, "chain") <= 1e-5  # float needs no adjustment
     assert max_seam(raw, "chain", u8=True) > 1 / 255  # 8-bit does
 
@@ -296,7 +286,7 @@ def test_max_size_lowers_or_raises():
     colors = random_colors(mesh, 6, seed=12)
     with pytest.warns(RuntimeWarning, match="lowered"):
         mct = mc.pack(mesh, colors, max_size=512)
-    assert mct.stats["lowered_steps"] > 0 and int(mct.r.max()) < 6
+    assert mct.stats.lowered_steps > 0 and int(mct.r.max()) < 6
     assert max(mct.chain_size + mct.atlas_size) <= 512
     assert max_seam(mct, "chain") <= 1e-5
     with pytest.raises(MemoryError):
@@ -327,10 +317,9 @@ def test_models_pairing_seams_and_footprints(name):
     for r, saturated in ((2, True), (3, False)):
         mct = mc.pack(mesh, random_colors(mesh, r, seed=13, saturated=saturated))
         s = mct.stats
-        if s["triangles"]:
-            assert s["paired_fraction"] >= 0.98
-        assert s["unresolved_extras"] == 0
-        assert max_claims(mct) <= 1
+        if s.triangles:
+            assert s.paired_fraction >= 0.98
+        assert s.unresolved_extras == 0
         for container in ("chain", "atlas"):
             assert max_seam(mct, container) <= 1e-5
             assert max_seam(mct, container, u8=True) <= 1 / 255
@@ -341,8 +330,20 @@ def test_models_pairing_seams_and_footprints(name):
     r = 2 + (np.arange(mesh.face_count) * 2654435761 % 7 < 3)
     mct = mc.pack(mesh, random_colors(mesh, r, seed=14, saturated=True))
     assert mct.levels == 3
-    assert mct.stats["unresolved_extras"] == 0
-    assert max_claims(mct) <= 1
+    assert mct.stats.unresolved_extras == 0
     for container in ("chain", "atlas"):
         assert max_seam(mct, container) <= 1e-5
         assert max_seam(mct, container, u8=True) <= 1 / 255
+
+
+def test_files_hold_no_clock_so_the_same_texture_gives_the_same_bytes(tmp_path):
+    """OIIO stamps EXR (capDate) and TIFF (DateTime) with the clock unless told otherwise; export
+    must be reproducible, so the writers fix the stamp."""
+    import time
+    mesh = grid(3)
+    mct = mc.pack(mesh, random_colors(mesh, 2, seed=3))
+    first = mct.write(tmp_path / "a")
+    time.sleep(1.1)
+    second = mct.write(tmp_path / "b")
+    for p, q in zip(first, second):
+        assert open(p, "rb").read() == open(q, "rb").read(), os.path.basename(p)

@@ -6,12 +6,9 @@ finish(job)       main thread: store images, UVs, attributes, materials
 """
 import time
 
+from ..core import CoreUnavailable, require
 from ..io import pipeline
-from ..io.core import load_core
 from . import extract, store
-
-
-MCT_CACHE = {}  # object name -> (hash, core MCT) of this session, for export
 
 
 class Job:
@@ -21,8 +18,7 @@ class Job:
         self.ex = None
         self.digest = None
         self.result = None
-        self.error = None
-        self.status = "pending"   # pending | unchanged | skipped | done | failed | cancelled
+        self.status = "pending"   # pending | unchanged | skipped | converted | done | failed | cancelled
         self.message = ""
         self.warnings = []
         self.stage = ""
@@ -30,22 +26,12 @@ class Job:
         self.cancel = False
 
 
-def settings_from(options=None, props=None):
-    s = pipeline.Settings()
+def settings_from(props=None, **options):
+    """pipeline.Settings from the scene's panel settings (props) and keyword options (names of
+    meshcolors.SampleOptions / TextureOptions fields, measure_error, half_float)."""
     if props is not None:
-        s.method = props.method.lower()
-        s.resolution = props.resolution.lower()
-        s.fixed_r = props.fixed_r
-        s.rmse = props.rmse
-        s.max_r = props.max_r
-        s.threads = props.threads
-        s.measure_error = props.measure_error
-        s.half_float = props.half_float
-    for k, v in (options or {}).items():
-        if not hasattr(s, k):
-            raise TypeError("unknown option %r (known: %s)" % (k, ", ".join(s.__dataclass_fields__)))
-        setattr(s, k, type(getattr(s, k))(v))
-    return s.validate()
+        options = dict(props.options(), **options)
+    return pipeline.default_settings(**options)
 
 
 def prepare(obj, settings, force=False):
@@ -70,15 +56,15 @@ def run(job):
     """The core's work; safe on a worker thread (touches no bpy data)."""
     if job.status != "pending":
         return job
-    core = load_core()
+    mc = require()
 
-    def progress(stage, f):
-        job.stage, job.fraction = stage, f
+    def progress(fraction, stage):
+        job.stage, job.fraction = stage, fraction
         return not job.cancel
     try:
-        job.result = pipeline.convert(core, job.ex.mesh_data, job.ex.images, job.settings, progress)
+        job.result = pipeline.convert(job.ex.mesh_data, job.ex.images, job.settings, progress)
         job.status = "converted"
-    except pipeline.Cancelled:
+    except mc.Cancelled:
         job.status, job.message = "cancelled", "%s: cancelled" % job.obj_name
     except (ValueError, OSError, MemoryError, RuntimeError) as exc:
         job.status, job.message = "failed", "%s: %s" % (job.obj_name, exc)
@@ -103,12 +89,11 @@ def finish(job, obj):
         job.status, job.message = "failed", "%s: storing the result failed: %s" % (obj.name, exc)
         return None
     figures["store_seconds"] = time.perf_counter() - t
-    MCT_CACHE[obj.name] = (job.digest, job.result.mct)
-    job.result.mct = None
     figures["warnings"] = job.warnings
+    job.result = None
     job.status = "done"
     job.message = "%s: %d samples in %.2f s%s" % (
-        obj.name, figures.get("samples", 0), figures.get("seconds", 0.0),
+        obj.name, figures.get("samples", 0), figures.get("total_seconds", 0.0),
         (", texture PSNR %.1f dB" % figures["error_psnr"]) if "error_psnr" in figures else "")
     return figures
 
@@ -116,12 +101,14 @@ def finish(job, obj):
 def convert_object(obj, force=False, **options):
     """Convert one object synchronously; returns a dict of figures with 'status' and 'message'.
 
-    status: done | unchanged | skipped | failed. Options are the fields of io.pipeline.Settings
-    (method, resolution, fixed_r, rmse, max_r, threads, measure_error, half_float, max_size).
-    Raises mesh_colors.io.core.CoreUnavailable when the compiled module cannot be imported.
+    status: done | unchanged | skipped | failed | cancelled. Options are the fields of
+    meshcolors.SampleOptions and meshcolors.TextureOptions (method, resolution as an int r,
+    "density" or "rmse:X", max_r, max_size, threads, ...) plus measure_error and half_float;
+    what is not given takes the core's defaults (not the scene panel's).
+    Raises mesh_colors.core.CoreUnavailable when the compiled package cannot be imported and
+    ValueError on an unknown or bad option.
     """
-    settings = settings_from(options)
-    load_core()
+    settings = settings_from(**options)
     job = prepare(obj, settings, force=force)
     run(job)
     figures = finish(job, obj) if job.status == "converted" else None
@@ -132,3 +119,6 @@ def convert_object(obj, force=False, **options):
     out["message"] = job.message
     out["warnings"] = job.warnings
     return out
+
+
+__all__ = ["CoreUnavailable", "Job", "convert_object", "finish", "prepare", "run", "settings_from"]

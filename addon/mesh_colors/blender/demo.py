@@ -3,6 +3,7 @@ torus (quads) with a third, all with UV seams."""
 import bpy
 import numpy as np
 
+from ..core import mc
 from ..io.demo import pattern
 
 
@@ -83,16 +84,12 @@ def mesh_from_arrays(name, positions, face_sizes, corner_vertices, corner_uvs):
 
 
 def painted_sphere():
-    """The core package's own demo input (meshcolors.demo: a UV sphere with a painted texture),
-    when the core provides it."""
-    try:
-        import importlib
-        from ..io.core import load_core
-        core_demo = importlib.import_module(load_core().__name__ + ".demo")
-        arrays = core_demo.sphere()
-        tex = core_demo.painted_texture()
-    except Exception:  # noqa: BLE001 - the demo works without it
+    """The core package's own demo input (meshcolors.demo_model: a UV sphere with a painted texture),
+    or None without the core."""
+    if mc is None:
         return None
+    arrays = mc.demo_model.sphere()
+    tex = mc.demo_model.painted_texture()
     obj = mesh_from_arrays("demo_painted", *arrays)
     obj.location = (0, 2.4, 0)
     obj.data.materials.append(textured_material("demo_painted", _image("demo_painted.png", np.asarray(tex)[:, :, :3])))

@@ -1,11 +1,16 @@
-"""mesh_colors.export: MCT files of a converted object.
+"""mesh_colors.export: the mesh color texture files of a converted object.
 
-With the core's MCT of this session (kept in memory after a conversion) the core writes the
-files itself into <folder>/<object>/: base.png and atlas.png (8-bit sRGB, re-packed with the 8-bit
-adjustment), chain.exr (half, real mip levels), chain.tif (float, one subimage per level). After
-the .blend was reloaded only the stored images exist: level 0 and the atlas are written as
-<object>_level0/_atlas .exr (float) and .png (8-bit sRGB, when OpenImageIO is importable).
-Always <object>_mct.json (figures, atlas offsets, level sizes).
+Made from what the conversion stored in the .blend, never from memory: the mesh (its faces must
+be unchanged since the conversion), the "MeshColors" UV map, the per-face levels (attribute
+mc_r), the sampled mesh colors (image "MC <object> samples") and the texture options. The core
+packs them again for 8-bit files (extra texels adjusted, then recomputed from the rounded
+samples), so export right after a conversion, after renaming the object, after saving and
+reloading the .blend, or in another Blender session writes the same bytes.
+
+Into <folder>/<object>/: base.png and atlas.png (8-bit sRGB), chain.exr (half, real mip levels)
+and chain.tif (float, one subimage per level) where the core was built with OpenImageIO;
+without it (the Blender wheel) Blender writes the PNGs and base.exr / atlas.exr are float,
+single-level. Always <object>_mct.json (figures, atlas offsets, level sizes, files).
 """
 import json
 import os
@@ -13,71 +18,82 @@ import os
 import bpy
 import numpy as np
 
-from ..io.exr import write_exr
-from . import convert, store
+from ..core import require
+from ..io import pipeline
+from ..io.exr import write_exr_numpy
+from . import extract, store
 
 
-def _srgb(a):
-    a = np.clip(a, 0.0, 1.0)
-    return np.where(a <= 0.0031308, a * 12.92, 1.055 * np.power(a, 1 / 2.4) - 0.055)
+def stored_texture(obj, for_files=True):
+    """The meshcolors.MCT of a converted object, packed again from what is stored: for 8-bit
+    files (for_files) or with the options of the images in the .blend. Raises ValueError when
+    the object was not converted or its mesh changed since."""
+    mc = require()
+    info = obj.get(store.PROP)
+    if info is None or "samples" not in info:
+        raise ValueError("%s: not converted (or converted by an older version): convert it first" % obj.name)
+    me = obj.data
+    pos, sizes, cv = extract.mesh_arrays(me)
+    if pipeline.topology_hash(sizes, cv) != info.get("topology"):
+        raise ValueError("%s: the mesh changed since it was converted: convert it again" % obj.name)
+    if store.UV_NAME not in me.uv_layers or "mc_r" not in me.attributes:
+        raise ValueError("%s: the MeshColors UV map or the mc_r attribute was removed: convert it again" % obj.name)
+    img = bpy.data.images.get(info["samples"])
+    if img is None:
+        raise ValueError("%s: its samples image %r is missing: convert it again" % (obj.name, info["samples"]))
+    samples = store.read_samples(img, int(info["sample_count"]))
+    face_r = np.empty(len(sizes), np.int32)
+    me.attributes["mc_r"].data.foreach_get("value", face_r)
+    md = pipeline.MeshData(obj.name, pos, sizes, cv, extract.uv_array(me, store.UV_NAME), np.zeros(len(sizes), np.int32))
+    options = mc.TextureOptions(**json.loads(info["texture_options"]))
+    return pipeline.repack(md, face_r, samples, options.replace(adjust_8bit=True) if for_files else options)
 
 
-def _png(path, rgba):
-    import OpenImageIO as oiio
-    a = rgba.copy()
-    alpha = a[:, :, 3:4]
-    a[:, :, :3] = np.where(alpha > 0, a[:, :, :3] / np.maximum(alpha, 1e-12), 0)
-    a[:, :, :3] = _srgb(a[:, :, :3])
-    u8 = np.round(np.clip(a, 0, 1) * 255).astype(np.uint8)
-    out = oiio.ImageOutput.create(path)
-    if out is None or not out.open(path, oiio.ImageSpec(u8.shape[1], u8.shape[0], 4, "uint8")):
-        raise OSError("cannot write %s" % path)
-    out.write_image(u8)
-    out.close()
+def _png_by_blender(path, rgba8):
+    """An 8-bit RGBA PNG of exactly these codes (row 0 at top), written by Blender."""
+    h, w = rgba8.shape[:2]
+    img = bpy.data.images.new("meshcolors export", w, h, alpha=True)
+    try:
+        img.colorspace_settings.name = "Non-Color"  # the codes are written as they are
+        img.pixels.foreach_set(np.ascontiguousarray(rgba8[::-1], np.float32).ravel() / 255.0)
+        img.filepath_raw = path
+        img.file_format = 'PNG'
+        img.save()
+    finally:
+        bpy.data.images.remove(img)
+
+
+def write_files(mct, folder):
+    """The texture files of one MCT into folder; returns their paths."""
+    mc = require()
+    if mc.HAS_OPENIMAGEIO:
+        return mct.write(folder)
+    os.makedirs(folder, exist_ok=True)
+    files = []
+    for name, container in (("base", "base"), ("atlas", "atlas")):
+        p = os.path.join(folder, name + ".png")
+        _png_by_blender(p, mct.u8(container))
+        files.append(p)
+    for name, image in (("base", mct.level(0)), ("atlas", mct.atlas())):
+        p = os.path.join(folder, name + ".exr")
+        write_exr_numpy(p, image)
+        files.append(p)
+    return files
 
 
 def export_object(obj, folder):
-    os.makedirs(folder, exist_ok=True)
-    info = obj.get(store.PROP)
+    """Writes the files of one converted object; returns their paths. Raises ValueError (not
+    converted, or changed since) and OSError (cannot write)."""
+    mct = stored_texture(obj)
     base = bpy.path.clean_name(obj.name)
-    files = []
-    cached = convert.MCT_CACHE.get(obj.name)
-    if cached is not None and cached[0] == info.get("hash") and hasattr(cached[1], "write"):
-        mct = cached[1]
-        try:  # the add-on packs for float images; files include 8-bit PNG: re-pack with the adjustment
-            from ..io.core import load_core
-            mct = load_core().pack(mct.mesh, mct.colors, adjust_8bit=True)
-        except Exception:  # noqa: BLE001 - fall back to the float layout
-            pass
-        try:
-            written = mct.write(os.path.join(folder, base))
-            if isinstance(written, (list, tuple)):
-                files.extend(str(w) for w in written)
-            elif written:
-                files.append(str(written))
-        except TypeError:
-            for ext in (".png", ".exr", ".tif"):
-                p = os.path.join(folder, base + ext)
-                mct.write(p)
-                files.append(p)
-    for key, suffix in (() if files else (("image", "_level0"), ("atlas", "_atlas"))):
-        img = bpy.data.images.get(info.get(key, "") or "")
-        if img is None:
-            continue
-        px = store.image_pixels(img)
-        p = os.path.join(folder, base + suffix + ".exr")
-        write_exr(p, px)
-        files.append(p)
-        try:
-            _png(os.path.join(folder, base + suffix + ".png"), px)
-            files.append(os.path.join(folder, base + suffix + ".png"))
-        except ImportError:
-            pass
+    files = list(write_files(mct, os.path.join(folder, base)))
+    info = obj[store.PROP]
     meta = {"object": obj.name, "figures": json.loads(info.get("figures", "{}")),
-            "atlas_offsets": json.loads(info.get("atlas_offsets", "[]")),
-            "level_sizes": json.loads(info.get("level_sizes", "[]"))}
+            "atlas_offsets": [[int(x) for x in o] for o in mct.atlas_offsets],
+            "level_sizes": [[int(x) for x in o] for o in mct.level_sizes],
+            "seam_error_u8_base": mct.seam_error(0, "base", u8=True),
+            "files": [os.path.basename(f) for f in files]}
     p = os.path.join(folder, base + "_mct.json")
     with open(p, "w") as f:
         json.dump(meta, f, indent=1)
-    files.append(p)
-    return files
+    return files + [p]

@@ -119,6 +119,29 @@ def image_uv_map_default(mesh):
     return others[0] if others else None
 
 
+def mesh_arrays(me):
+    """(positions (V,3) float32, face_sizes (F,) int32, corner_vertices (C,) int32) of a mesh."""
+    nv, nf, nc = len(me.vertices), len(me.polygons), len(me.loops)
+    pos = np.empty(nv * 3, np.float32)
+    me.vertices.foreach_get("co", pos)
+    sizes = np.empty(nf, np.int32)
+    me.polygons.foreach_get("loop_total", sizes)
+    starts = np.empty(nf, np.int32)
+    me.polygons.foreach_get("loop_start", starts)
+    if np.any(starts != np.concatenate([[0], np.cumsum(sizes)[:-1]])):
+        raise Skip("face corners are not stored in order (unusual mesh); apply a Sort/Recalculate first")
+    cv = np.empty(nc, np.int32)
+    me.loops.foreach_get("vertex_index", cv)
+    return pos.reshape(nv, 3), sizes, cv
+
+
+def uv_array(me, name):
+    """(C, 2) float32 corner UVs of one UV map."""
+    b = np.empty(len(me.loops) * 2, np.float32)
+    me.uv_layers[name].data.foreach_get("uv", b)
+    return b.reshape(-1, 2)
+
+
 def _colorspace(img):
     if img.is_float:
         return "linear"
@@ -240,17 +263,8 @@ def extract(obj):
             ex.images.append(read_image(img, _N, use_alpha=key[3]))
     slot_to_image = np.array([image_index[k] for k in slot_image], np.int32)
 
-    nv, nf, nc = len(me.vertices), len(me.polygons), len(me.loops)
-    pos = np.empty(nv * 3, np.float32)
-    me.vertices.foreach_get("co", pos)
-    sizes = np.empty(nf, np.int32)
-    me.polygons.foreach_get("loop_total", sizes)
-    starts = np.empty(nf, np.int32)
-    me.polygons.foreach_get("loop_start", starts)
-    if np.any(starts != np.concatenate([[0], np.cumsum(sizes)[:-1]])):
-        raise Skip("face corners are not stored in order (unusual mesh); apply a Sort/Recalculate first")
-    cv = np.empty(nc, np.int32)
-    me.loops.foreach_get("vertex_index", cv)
+    pos, sizes, cv = mesh_arrays(me)
+    nf, nc = len(sizes), len(cv)
     mi = np.empty(nf, np.int32)
     me.polygons.foreach_get("material_index", mi)
     mi = np.clip(mi, 0, len(mats) - 1)
@@ -261,9 +275,7 @@ def extract(obj):
         if name is None:
             continue
         if name not in cache:
-            b = np.empty(nc * 2, np.float32)
-            me.uv_layers[name].data.foreach_get("uv", b)
-            cache[name] = b.reshape(nc, 2)
+            cache[name] = uv_array(me, name)
         sel = corner_slot == k
         uvs[sel] = cache[name][sel]
     ngons = int(np.count_nonzero(sizes > 4))
@@ -283,6 +295,6 @@ def extract(obj):
         elif kinds:
             ex.warnings.append("%s: converted the base mesh; deform modifiers (%s) keep it valid"
                                % (obj.name, ", ".join(kinds)))
-    ex.mesh_data = MeshData(name=obj.name, positions=pos.reshape(nv, 3), face_sizes=sizes,
+    ex.mesh_data = MeshData(name=obj.name, positions=pos, face_sizes=sizes,
                             corner_vertices=cv, corner_uvs=uvs, face_image=slot_to_image[mi])
     return ex

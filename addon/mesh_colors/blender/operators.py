@@ -6,7 +6,7 @@ import time
 import bpy
 from bpy.props import BoolProperty, EnumProperty, IntProperty
 
-from ..io.core import CoreUnavailable, core_status, load_core
+from ..core import CoreUnavailable, require, status as core_status
 from . import convert, store
 
 
@@ -80,8 +80,8 @@ class MESH_COLORS_OT_convert(bpy.types.Operator):
 
     method: EnumProperty(name="Method", items=[('SCENE', "Scene settings", ""), ('AREA', "Area", ""),
                                                ('POINT', "Point", ""), ('FIT', "Fit", "")], default='SCENE')
-    resolution: EnumProperty(name="Resolution", items=[('SCENE', "Scene settings", ""), ('DENSITY', "Density", ""),
-                                                       ('FIXED', "Fixed", ""), ('ERROR', "Error target", "")],
+    resolution: EnumProperty(name="Resolution", items=[('SCENE', "Scene settings", ""), ('DENSITY', "density", ""),
+                                                       ('FIXED', "r (fixed)", ""), ('RMSE', "rmse:X (error target)", "")],
                              default='SCENE')
     fixed_r: IntProperty(name="r", default=-1, min=-1, max=10, description="-1: scene setting")
     force: BoolProperty(name="Force", default=False)
@@ -91,18 +91,19 @@ class MESH_COLORS_OT_convert(bpy.types.Operator):
         return _core_poll(cls, context)
 
     def _settings(self, context):
+        s = context.scene.mesh_colors
         opts = {}
         if self.method != 'SCENE':
             opts["method"] = self.method.lower()
-        if self.resolution != 'SCENE':
-            opts["resolution"] = self.resolution.lower()
+        kind = s.resolution if self.resolution == 'SCENE' else self.resolution
         if self.fixed_r >= 0:
-            opts["fixed_r"] = self.fixed_r
-        return convert.settings_from(opts, context.scene.mesh_colors)
+            kind, opts["fixed_r"] = 'FIXED', self.fixed_r
+        opts["resolution"] = int(opts.get("fixed_r", s.fixed_r)) if kind == 'FIXED' else s.resolution_value(kind)
+        return convert.settings_from(s, **opts)
 
     def _prepare(self, context):
         try:
-            load_core()
+            require()
             settings = self._settings(context)
         except (CoreUnavailable, ValueError, TypeError) as exc:
             self.report({'ERROR'}, str(exc))
@@ -220,7 +221,7 @@ class MESH_COLORS_OT_export(bpy.types.Operator):
             return {'CANCELLED'}
         try:
             files = [f for o in objs for f in export.export_object(o, folder)]
-        except OSError as exc:
+        except (OSError, ValueError, CoreUnavailable) as exc:
             self.report({'ERROR'}, "Export failed: %s" % exc)
             return {'CANCELLED'}
         self.report({'INFO'}, "Wrote %d file(s) to %s" % (len(files), folder))

@@ -3,7 +3,7 @@ import json
 
 import bpy
 
-from ..io.core import core_status
+from ..core import status as core_status
 from . import store
 
 
@@ -49,7 +49,7 @@ class MESH_COLORS_PT_panel(bpy.types.Panel):
         col.prop(s, "resolution")
         if s.resolution == 'FIXED':
             col.prop(s, "fixed_r")
-        elif s.resolution == 'ERROR':
+        elif s.resolution == 'RMSE':
             col.prop(s, "rmse")
         col.prop(s, "max_r")
         col.prop(s, "threads")
@@ -97,7 +97,7 @@ class MESH_COLORS_PT_panel(bpy.types.Panel):
     def _figures(box, f):
         col = box.column(align=True)
         col.label(text="Samples: %s" % format(int(f.get("samples", 0)), ","))
-        col.label(text="Seconds: %.3f (sampling %.3f)" % (f.get("seconds", 0), f.get("sample_seconds", 0)))
+        col.label(text="Seconds: %.3f (sampling %.3f)" % (f.get("total_seconds", 0), f.get("sample_seconds", 0)))
         if "error_psnr" in f:
             col.label(text="Texture PSNR: %.2f dB (RMSE %.2f)" % (f["error_psnr"], f.get("error_rmse", 0)))
         if "mct_texel_efficiency" in f:

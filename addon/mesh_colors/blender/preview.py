@@ -165,14 +165,11 @@ def preview_arrays(obj):
     layout = json.loads(info.get("preview_layout", "{}") or "{}")
     nl = len(me.loops)
     if atlas_img is not None and "mc_u_s" in me.attributes and "mc_u_d" in me.attributes and layout:
-        us = np.empty(nl * 2, np.float32)
+        us = np.empty(nl * 3, np.float32)  # a 3D vector: a 2D corner attribute would be a UV map
         me.attributes["mc_u_s"].data.foreach_get("vector", us)
         ud = np.empty(len(me.polygons) * 2, np.float32)
         me.attributes["mc_u_d"].data.foreach_get("vector", ud)
-        us, ud = us.reshape(-1, 2), ud.reshape(-1, 2)
-        if layout.get("y_down"):
-            us[:, 1] *= -1.0
-            ud[:, 1] *= -1.0
+        us, ud = us.reshape(-1, 3)[:, :2], ud.reshape(-1, 2)
         us = us[loops]
         ud = ud[poly].repeat(3, axis=0)
         offsets = np.array(layout["offsets"], np.float32).reshape(-1, 2)

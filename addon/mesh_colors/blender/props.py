@@ -1,6 +1,24 @@
-"""Settings stored on the scene (bpy.types.Scene.mesh_colors)."""
+"""Settings stored on the scene (bpy.types.Scene.mesh_colors).
+
+The conversion options take their defaults from the core (meshcolors.SampleOptions()): change a
+default in cpp/include/meshcolors/meshcolors.h and the panel follows. Without the core the panel
+only shows why it did not load, so the placeholders below are never used for a conversion.
+"""
 import bpy
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, StringProperty
+
+from ..core import mc
+
+_D = mc.SampleOptions() if mc is not None else None
+
+
+def _default(name, placeholder):
+    return getattr(_D, name) if _D is not None else placeholder
+
+
+def _resolution_default():
+    r = _default("resolution", "density")
+    return 'FIXED' if isinstance(r, int) else 'RMSE' if str(r).startswith("rmse:") else 'DENSITY'
 
 
 def _redraw(self, context):
@@ -12,20 +30,22 @@ def _redraw(self, context):
 
 class MeshColorsSettings(bpy.types.PropertyGroup):
     method: EnumProperty(
-        name="Method", default='AREA',
-        items=[('AREA', "Area", "Average of the texture over each sample's hat function (default)"),
-               ('POINT', "Point", "One bilinear tap per sample"),
-               ('FIT', "Fit", "L2-optimal colors (conjugate gradients from Area)")])
+        name="Method", default=_default("method", "area").upper(),
+        items=[('AREA', "area", "Point samples plus the hat-function average of what they miss"),
+               ('POINT', "point", "One bilinear tap per sample"),
+               ('FIT', "fit", "L2-optimal colors (conjugate gradients from area)")])
+    # The resolution is spelled as everywhere else: an int r, "density" or "rmse:X".
     resolution: EnumProperty(
-        name="Resolution", default='DENSITY',
-        items=[('DENSITY', "Texel density", "Per face, from the source texture's texel density"),
-               ('FIXED', "Fixed", "One resolution 2^r for every face"),
-               ('ERROR', "Error target", "Per face, the smallest resolution under an RMSE target")])
-    fixed_r: IntProperty(name="r", default=4, min=0, max=10, description="Segments per edge S = 2^r")
-    rmse: FloatProperty(name="Target RMSE", default=2.0, min=0.01, max=64.0,
+        name="Resolution", default=_resolution_default(),
+        items=[('DENSITY', "density", "Per face, from the source texture's texel density"),
+               ('FIXED', "r (fixed)", "One resolution S = 2^r for every face"),
+               ('RMSE', "rmse:X (error target)", "Per face, the smallest resolution whose RMSE is at most X")])
+    fixed_r: IntProperty(name="r", default=_default("fixed_r", 0), min=0, max=10,
+                         description="Segments per edge S = 2^r")
+    rmse: FloatProperty(name="X (RMSE)", default=_default("target_rmse", 1.0), min=0.01, max=64.0,
                         description="Error target on the 8-bit sRGB scale")
-    max_r: IntProperty(name="Max r", default=8, min=0, max=10)
-    threads: IntProperty(name="Threads", default=0, min=0, max=256, description="0: all cores")
+    max_r: IntProperty(name="Max r", default=_default("max_r", 0), min=0, max=10)
+    threads: IntProperty(name="Threads", default=_default("threads", 0), min=0, max=256, description="0: all cores")
     measure_error: BoolProperty(name="Measure error", default=True,
                                 description="Compute the texture-space error (RMSE/PSNR) after sampling")
     half_float: BoolProperty(name="Half float", default=False,
@@ -42,3 +62,19 @@ class MeshColorsSettings(bpy.types.PropertyGroup):
     lod_bias: FloatProperty(name="LOD bias", default=0.0, min=-4, max=8, update=_redraw)
     export_dir: StringProperty(name="Folder", subtype='DIR_PATH', default="//mesh_colors")
     last_run: StringProperty(name="Last run", default="")
+
+    def resolution_value(self, kind=None):
+        """The resolution in the core's spelling: r, "density" or "rmse:X"."""
+        kind = kind or self.resolution
+        if kind == 'FIXED':
+            return int(self.fixed_r)
+        if kind == 'RMSE':
+            return "rmse:%r" % float(self.rmse)
+        return "density"
+
+    def options(self):
+        """The panel's choices as convert options (meshcolors.SampleOptions fields and the
+        add-on's own flags)."""
+        return {"method": self.method.lower(), "resolution": self.resolution_value(), "max_r": int(self.max_r),
+                "threads": int(self.threads), "measure_error": bool(self.measure_error),
+                "half_float": bool(self.half_float)}

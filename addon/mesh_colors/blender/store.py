@@ -2,9 +2,12 @@
 
 What a converted object gets:
 - image "MC <object>" (level-0 MCT, float EXR packed into the .blend, linear, premultiplied),
-  and "MC <object> atlas" (the mip atlas, for the viewport preview) when the core provides it;
-- UV map "MeshColors" (level-0 UVs), corner attribute "mc_u_s", face attributes "mc_u_d" and
-  "mc_r" (4D coordinates and per-face resolution);
+  "MC <object> atlas" (the mip atlas, for the viewport preview) and "MC <object> samples" (the
+  sampled mesh colors themselves, float32 RGBA, one sample per texel in storage order, packed:
+  what export packs again, so files do not depend on anything kept in memory);
+- UV map "MeshColors" (level-0 UVs), corner attribute "mc_u_s" (a 3D vector (u_s, 0): a 2D
+  corner attribute would be a UV map), face attributes "mc_u_d" and "mc_r" (4D coordinates and
+  per-face resolution);
 - per material slot with a converted image: a copy of the original material, its base-color Image
   Texture switched to the MCT image, Linear interpolation, Extend, UV map "MeshColors". The slot is
   switched to an object-linked material, so the mesh's own material list (and the original
@@ -18,6 +21,7 @@ import tempfile
 import bpy
 import numpy as np
 
+from ..io import pipeline
 from ..io.exr import write_exr
 from .extract import UV_NAME
 
@@ -32,8 +36,9 @@ def linear_colorspace_name():
     return None
 
 
-def float_image(name, array, half=False):
-    """A float image from HxWx4 (row 0 top), packed into the .blend with exact texels."""
+def float_image(name, array, half=False, data=False):
+    """A float image from HxWx4 (row 0 top), packed into the .blend with exact texels. data:
+    the texels are numbers, not colors (Non-Color, channels independent)."""
     old = bpy.data.images.get(name)
     fd, path = tempfile.mkstemp(suffix=".exr", prefix="meshcolors_")
     os.close(fd)
@@ -46,10 +51,10 @@ def float_image(name, array, half=False):
             os.remove(path)
         except OSError:
             pass
-    cs = linear_colorspace_name()
+    cs = "Non-Color" if data else linear_colorspace_name()
     if cs:
         img.colorspace_settings.name = cs
-    img.alpha_mode = 'PREMUL'
+    img.alpha_mode = 'CHANNEL_PACKED' if data else 'PREMUL'
     img.filepath_raw = "//" + bpy.path.clean_name(name) + ".exr"
     if old is not None:
         old.user_remap(img)
@@ -66,6 +71,27 @@ def image_pixels(img):
     return b.reshape(h, w, img.channels)[::-1]
 
 
+SAMPLES_WIDTH = 4096  # texels per row of the samples image
+
+
+def samples_image(name, samples):
+    """The (N, 4) float32 samples as a data image: row-major from the top-left, zero padded."""
+    n = len(samples)
+    w = max(1, min(SAMPLES_WIDTH, n))
+    h = max(1, -(-n // w))
+    a = np.zeros((h * w, 4), np.float32)
+    a[:n] = samples
+    return float_image(name, a.reshape(h, w, 4), data=True)
+
+
+def read_samples(img, count):
+    """The samples stored by samples_image()."""
+    px = image_pixels(img)
+    if px.shape[2] != 4 or px.shape[0] * px.shape[1] < count:
+        raise ValueError("image %r does not hold %d mesh color samples" % (img.name, count))
+    return np.ascontiguousarray(px.reshape(-1, 4)[:count])
+
+
 def _set_attr(me, name, dtype, domain, values):
     a = me.attributes.get(name)
     if a is not None and (a.data_type != dtype or a.domain != domain):
@@ -73,7 +99,7 @@ def _set_attr(me, name, dtype, domain, values):
         a = None
     if a is None:
         a = me.attributes.new(name, dtype, domain)
-    field = "vector" if dtype == 'FLOAT2' else "value"
+    field = "vector" if dtype in ('FLOAT2', 'FLOAT_VECTOR') else "value"
     a.data.foreach_set(field, np.ascontiguousarray(values).ravel())
 
 
@@ -119,17 +145,16 @@ def store(obj, ex, result, digest, settings):
     prev = obj.get(PROP)
     prev_mats = json.loads(prev.get("converted", "[]")) if prev is not None else []
     img = float_image("MC %s" % obj.name, result.level0, half=settings.half_float)
-    atlas_name = ""
-    if result.atlas is not None:
-        atlas_name = float_image("MC %s atlas" % obj.name, result.atlas).name
-        bpy.data.images[atlas_name].use_fake_user = True
+    atlas = float_image("MC %s atlas" % obj.name, result.atlas)
+    atlas.use_fake_user = True
+    samples = samples_image("MC %s samples" % obj.name, result.samples)
+    samples.use_fake_user = True
     store_uv(me, result.uv)
-    if result.u_s is not None:
-        _set_attr(me, "mc_u_s", 'FLOAT2', 'CORNER', result.u_s)
-    if result.u_d is not None:
-        _set_attr(me, "mc_u_d", 'FLOAT2', 'FACE', result.u_d)
-    if result.face_r is not None:
-        _set_attr(me, "mc_r", 'INT', 'FACE', result.face_r.astype(np.int32))
+    us3 = np.zeros((len(result.u_s), 3), np.float32)
+    us3[:, :2] = result.u_s
+    _set_attr(me, "mc_u_s", 'FLOAT_VECTOR', 'CORNER', us3)
+    _set_attr(me, "mc_u_d", 'FLOAT2', 'FACE', result.u_d)
+    _set_attr(me, "mc_r", 'INT', 'FACE', result.face_r.astype(np.int32))
     converted = []
     prev_links = json.loads(prev.get("links", "[]")) if prev is not None else []
     links = prev_links or [slot.link for slot in obj.material_slots]
@@ -152,12 +177,15 @@ def store(obj, ex, result, digest, settings):
         "originals": [m.name if m is not None else "" for m in ex.materials],
         "converted": json.dumps(converted),
         "links": json.dumps(links),
+        "topology": pipeline.topology_hash(ex.mesh_data.face_sizes, ex.mesh_data.corner_vertices),
         "image": img.name,
-        "atlas": atlas_name,
-        "atlas_offsets": json.dumps(result.atlas_offsets or []),
-        "level_sizes": json.dumps(result.level_sizes or []),
-        "preview_layout": json.dumps({"offsets": result.atlas_offsets, "y_down": bool(result.y_down)}
-                                     if result.atlas is not None and result.atlas_offsets else {}),
+        "atlas": atlas.name,
+        "samples": samples.name,
+        "sample_count": int(len(result.samples)),
+        "texture_options": json.dumps(settings.texture.as_dict()),
+        "atlas_offsets": json.dumps(result.atlas_offsets),
+        "level_sizes": json.dumps(result.level_sizes),
+        "preview_layout": json.dumps({"offsets": result.atlas_offsets}),
         "figures": json.dumps(figures),
     }
     return figures

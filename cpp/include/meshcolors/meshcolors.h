@@ -146,6 +146,9 @@ Image make_image(const float* pixels, int width, int height, int channels, size_
                  ColorSpace space, Wrap wrap);
 Image make_image_u8(const uint8_t* pixels, int width, int height, int channels, size_t row_stride,
                     ColorSpace space, Wrap wrap);
+// 16-bit codes, v / 65535 before the decode.
+Image make_image_u16(const uint16_t* pixels, int width, int height, int channels, size_t row_stride,
+                     ColorSpace space, Wrap wrap);
 
 // Reads any file OpenImageIO reads. The color space comes from the file's metadata
 // (oiio:ColorSpace); where it says nothing, 8- and 16-bit files are sRGB and float files linear.
@@ -226,6 +229,9 @@ struct SampleOptions {
   ProgressFn progress;
 };
 
+// Throws Error when an option is out of range (every entry point that takes the options checks).
+void validate(const SampleOptions& options);
+
 struct SampleStats {
   size_t samples = 0;
   double seconds = 0;
@@ -271,4 +277,3 @@ TextureError texture_error(const Mesh& mesh, const Image* images, size_t image_c
 
 }  // namespace meshcolors
 
-#include "meshcolors/texture.h"

@@ -36,12 +36,15 @@
 #include <algorithm>
 #include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "meshcolors/meshcolors.h"
 
 namespace meshcolors {
+
+struct TextureTexelRules;  // internal (cpp/src/texture_internal.h)
 
 enum class TextureContainer { Chain, Atlas, Base };
 enum class TextureFilter { Nearest, Bilinear, Trilinear };
@@ -69,6 +72,9 @@ struct TextureOptions {
   size_t max_bytes = size_t(8) << 30;  // ResourceError when the images would need more
   ProgressFn progress;
 };
+
+// Throws Error when an option is out of range (pack_texture checks too).
+void validate(const TextureOptions& options);
 
 struct TextureStats {
   size_t triangles = 0;
@@ -102,18 +108,6 @@ struct FacePlacement {
   int8_t shared_edge = -1;  // second face of a shared pair: its edge on the diagonal (the first face writes it)
 };
 
-// An extra texel of one level: (x, y) in level texels (y up), c3 = c1 + c2 - c0.
-struct ExtraTexel {
-  uint32_t x, y, x0, y0, x1, y1, x2, y2;
-};
-// A boundary texel of a face whose edge is coarser (non-uniform resolution, or a face laid out
-// finer than its colors): (x, y) = (1 - w) * texel (xa, ya) + w * texel (xb, yb), both the
-// edge's own samples in the same block.
-struct InterpTexel {
-  uint32_t x, y, xa, ya, xb, yb;
-  float w;
-};
-
 // One image of a texture: linear-light premultiplied RGBA float, row 0 at the top.
 struct TextureImage {
   int width = 0;
@@ -138,8 +132,9 @@ struct MeshColorTexture {
   // Per level, the image of its blocks alone (level_width x level_height): the chain level and
   // the atlas region without their padding (texture_image() adds it).
   std::vector<TextureImage> levels;
-  std::vector<std::vector<ExtraTexel>> extras;     // per level
-  std::vector<std::vector<InterpTexel>> interps;   // per level
+  // Per level, the texels made of other texels (extra texels c3 = c1 + c2 - c0, boundary texels
+  // interpolated from a coarser edge): what an 8-bit writer recomputes after rounding.
+  std::shared_ptr<const TextureTexelRules> texel_rules;
   std::vector<size_t> level_samples;               // unique stored samples per level
   TextureStats stats;
 
@@ -152,13 +147,6 @@ struct MeshColorTexture {
 // the mesh or bad options, ResourceError when the layout does not fit (exact) or needs more than
 // max_bytes, Cancelled when the progress callback says stop.
 MeshColorTexture pack_texture(const Mesh& mesh, const MeshColors& colors, const TextureOptions& options);
-
-// Maximum matching of the faces given as a dual graph (CSR adjacency, symmetric): mate[v] is the
-// matched neighbour or -1. Greedy (Karp-Sipser: degree-1 vertices first) then augmenting paths
-// with blossoms (Edmonds), one search per unmatched vertex, at most `budget` edge visits in all.
-// Returns false when the budget ran out (the matching is then valid but maybe not maximum).
-bool maximum_matching(const std::vector<uint32_t>& first, const std::vector<uint32_t>& adjacency,
-                      std::vector<int32_t>& mate, uint64_t budget);
 
 // One image of a container: Chain -> level `level` at max(1, W >> l) x max(1, H >> l); Atlas ->
 // the atlas (level ignored); Base -> level 0 at its blocks' extent (level ignored).
@@ -182,6 +170,9 @@ std::vector<uint8_t> texture_u8(const MeshColorTexture& texture, TextureContaine
                                 int* width, int* height, bool padded = true);
 // Decodes 8-bit sRGB straight-alpha RGBA into a linear premultiplied image.
 TextureImage decode_u8(const uint8_t* rgba, int width, int height);
+// What a renderer filters after loading the 8-bit file: texture_u8() of every image of a
+// container (Chain levels at their blocks' extent, unpadded), decoded with decode_u8().
+std::vector<TextureImage> texture_images_u8(const MeshColorTexture& texture, TextureContainer container);
 
 // Reference sampler: what a GPU does with the texture. For count queries (face, coordinates
 // (b1, b2) or (u, v), level of detail) writes 4 floats each. `images` are those of the
@@ -203,13 +194,6 @@ void sample_texture(const Mesh& mesh, const MeshColorTexture& texture, const Tex
 double texture_seam_error(const Mesh& mesh, const MeshColorTexture& texture, const TextureImage* images,
                           size_t image_count, TextureContainer container, int level,
                           int points_per_segment = 4, int threads = 0, bool srgb_scale = false);
-
-// Number of blocks claiming each texel (a block claims its faces' lattice texels and extra
-// texels) of one image of a container, row 0 at top; `owner` (optional) receives the last block
-// id claiming each texel, -1 for none.
-std::vector<int32_t> texture_claims(const Mesh& mesh, const MeshColorTexture& texture,
-                                    TextureContainer container, int level,
-                                    std::vector<int32_t>* owner = nullptr);
 
 // Files (OpenImageIO).
 // PNG: 8-bit sRGB of the Base image (level 0 as a plain UV atlas) or of the Atlas.

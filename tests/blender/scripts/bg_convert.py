@@ -46,12 +46,10 @@ def main():
     # the packed texels are the core's level 0, exactly
     res_l0 = store.image_pixels(img)
     RESULT["texel_roundtrip_max"] = None
-    from mesh_colors.blender import convert
-    cached = convert.MCT_CACHE.get(obj.name)
-    if cached is not None:
-        l0 = np.asarray(cached[1].level(0), np.float32)
-        if l0.shape == res_l0.shape:
-            RESULT["texel_roundtrip_max"] = float(np.abs(l0 - res_l0).max())
+    from mesh_colors.blender import export
+    l0 = np.asarray(export.stored_texture(obj, for_files=False).level(0), np.float32)
+    if l0.shape == res_l0.shape:
+        RESULT["texel_roundtrip_max"] = float(np.abs(l0 - res_l0).max())
 
     t = time.perf_counter()
     RESULT["render"] = render.render_compare([obj], render_dir, size=128, samples=16, cameras=3)
@@ -76,7 +74,7 @@ def main():
     RESULT["restore_op"] = list(bpy.ops.mesh_colors.restore())
     RESULT["restored_slot"] = obj.material_slots[0].material.name
     RESULT["restored_link"] = obj.material_slots[0].link
-    again = mesh_colors.convert_object(obj, resolution="fixed", fixed_r=2)
+    again = mesh_colors.convert_object(obj, resolution=2)
     RESULT["after_restore_rerun"] = again["status"]
     RESULT["after_restore_slot"] = obj.material_slots[0].material.name
 

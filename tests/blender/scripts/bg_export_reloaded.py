@@ -1,4 +1,4 @@
-"""Export from a reloaded .blend (no MCT of this session: the stored images are written).
+"""Export from a reloaded .blend: the files come from what the .blend stores.
 ARGS: OUT.json FOLDER"""
 import os
 import sys
@@ -6,7 +6,7 @@ import sys
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from _prelude import ARGS, RESULT, bpy, np, run  # noqa: E402
 
-from mesh_colors.blender import store  # noqa: E402
+from mesh_colors.blender import export, store  # noqa: E402
 
 
 def main():
@@ -19,11 +19,12 @@ def main():
     RESULT["files"] = sorted(os.listdir(folder))
     import OpenImageIO as oiio
     name = bpy.path.clean_name(objs[0].name)
-    inp = oiio.ImageInput.open(os.path.join(folder, name + "_level0.exr"))
+    inp = oiio.ImageInput.open(os.path.join(folder, name, "chain.exr"))
     a = inp.read_image(oiio.FLOAT)
     inp.close()
-    b = store.image_pixels(bpy.data.images[objs[0][store.PROP]["image"]])
-    RESULT["exr_matches_stored"] = bool(a.shape == b.shape and np.array_equal(a, b))
+    b = export.stored_texture(objs[0]).chain_level(0)
+    RESULT["exr_max_difference"] = float(np.abs(a - b).max()) if a.shape == b.shape else None
+    RESULT["listing"] = sorted(os.listdir(os.path.join(folder, name)))
 
 
 run(main)

@@ -15,17 +15,16 @@ def main():
     torus = demo.demo_scene()[1]
     out = {}
     for method in ("point", "area", "fit"):
-        for res in ({"resolution": "density"}, {"resolution": "fixed", "fixed_r": 3},
-                    {"resolution": "error", "rmse": 3.0}):
-            f = mesh_colors.convert_object(torus, method=method, **res)
-            out["%s/%s" % (method, res["resolution"])] = {k: f.get(k) for k in (
-                "status", "message", "samples", "seconds", "error_psnr", "r_min", "r_max")}
+        for name, res in (("density", "density"), ("fixed", 3), ("error", "rmse:3.0")):
+            f = mesh_colors.convert_object(torus, method=method, resolution=res)
+            out["%s/%s" % (method, name)] = {k: f.get(k) for k in (
+                "status", "message", "samples", "total_seconds", "error_psnr", "r_min", "r_max")}
     RESULT["convert_object"] = out
     for o in bpy.context.scene.objects:
         o.select_set(o == torus)
     bpy.context.view_layer.objects.active = torus
     sc = bpy.context.scene.mesh_colors
-    sc.method, sc.resolution, sc.rmse = 'FIT', 'ERROR', 4.0
+    sc.method, sc.resolution, sc.rmse = 'FIT', 'RMSE', 4.0
     RESULT["op"] = list(bpy.ops.mesh_colors.convert())
     RESULT["op_figures"] = store.figures_of(torus)
     try:
@@ -36,7 +35,7 @@ def main():
     try:
         mesh_colors.convert_object(torus, colour="red")
         RESULT["unknown_option"] = None
-    except TypeError as exc:
+    except ValueError as exc:
         RESULT["unknown_option"] = str(exc)
 
 

@@ -14,7 +14,7 @@ from _prelude import ARGS, RESULT, bpy, import_obj, np, run, textured_material  
 
 import mesh_colors  # noqa: E402
 from mathutils import Vector  # noqa: E402
-from mesh_colors.blender import convert, store  # noqa: E402
+from mesh_colors.blender import export, store  # noqa: E402
 
 SIZE = 160
 
@@ -38,9 +38,9 @@ def main():
     bpy.ops.wm.read_factory_settings(use_empty=True)
     obj = import_obj(model)
     obj.data.materials.append(textured_material("source", texture))
-    f = mesh_colors.convert_object(obj, resolution="fixed", fixed_r=3, measure_error=False)
+    f = mesh_colors.convert_object(obj, resolution=3, measure_error=False)
     RESULT["status"] = f["status"]
-    mct = convert.MCT_CACHE[obj.name][1]
+    mct = export.stored_texture(obj, for_files=False)  # the layout of the images in the .blend
     colors = mct.colors
     scene = bpy.context.scene
     # an orthographic close-up of the flank

@@ -13,7 +13,7 @@ from bpy_extras import view3d_utils  # noqa: E402
 from mathutils import geometry  # noqa: E402
 
 from mesh_colors.blender import preview, store  # noqa: E402
-from mesh_colors.io import reference as ref  # noqa: E402
+import shader_reference as ref  # noqa: E402 (the shader's numpy twin, beside this script)
 
 OBJ = ARGS[1]
 SHOTS = ARGS[2]

@@ -1,5 +1,5 @@
 """A numpy twin of the preview shader's filtering (host-free): what the viewport overlay computes
-for a fragment, given its 4D coordinate. Used by the GUI tests to predict pixels, and checked
+for a fragment, given its 4D coordinate. Used by the GUI tests to predict pixels (tests/blender/scripts), and checked
 against the core's reference sampler (``MCT.sample``) where that exists.
 
 Coordinates are in texels of the image as stored bottom row first (GPU convention: texel (x, y)

@@ -1,19 +1,21 @@
 """The add-on's host-free half (mesh_colors.io) without Blender: the numpy twin of the preview
-shader against the core's reference sampler, the EXR writer, the re-run hash, the pipeline."""
+shader against the core's reference sampler, the EXR writer, the re-run hash, the pipeline and
+the export re-pack."""
 import os
 import sys
 
 import numpy as np
 import pytest
 
-from conftest import REPO, core_built, core_has_pack, data_file
-
+REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 sys.path.insert(0, os.path.join(REPO, "addon"))
-sys.path.insert(1, os.environ.get("MESHCOLORS_PYTHONPATH") or os.path.join(REPO, "python"))
+sys.path.insert(0, os.path.join(REPO, "tests", "blender", "scripts"))
 
-from mesh_colors.io import exr, pipeline, reference  # noqa: E402
+import meshcolors as mc  # noqa: E402
+import shader_reference as reference  # noqa: E402
+from mesh_colors.io import exr, pipeline  # noqa: E402
 
-needs_pack = pytest.mark.skipif(not (core_built() and core_has_pack()), reason="the core (with pack) is not built")
+DATA = os.path.join(REPO, "tests", "data")
 
 
 def test_exr_writer_roundtrip(tmp_path):
@@ -33,42 +35,55 @@ def test_hash_sees_every_input():
     md = pipeline.MeshData("m", rng.random((4, 3), np.float32), np.array([4], np.int32), np.arange(4, dtype=np.int32),
                            rng.random((4, 2), np.float32), np.zeros(1, np.int32))
     im = [pipeline.ImageData("i", rng.integers(0, 255, (4, 4, 3), np.uint8))]
-    s = pipeline.Settings()
+    s = pipeline.default_settings()
     h = pipeline.content_hash(md, im, s)
-    assert h == pipeline.content_hash(md, im, pipeline.Settings())
+    assert h == pipeline.content_hash(md, im, pipeline.default_settings())
+    assert h == pipeline.content_hash(md, im, pipeline.default_settings(threads=1))  # results do not depend on it
     md.corner_uvs[0, 0] += 1e-6
     assert pipeline.content_hash(md, im, s) != h
     md.corner_uvs[0, 0] -= 1e-6
     im[0].array[0, 0, 0] ^= 1
     assert pipeline.content_hash(md, im, s) != h
     im[0].array[0, 0, 0] ^= 1
-    assert pipeline.content_hash(md, im, pipeline.Settings(method="fit")) != h
+    assert pipeline.content_hash(md, im, pipeline.default_settings(method="fit")) != h
+    assert pipeline.content_hash(md, im, pipeline.default_settings(max_size=4096)) != h
+    assert pipeline.content_hash(md, im, pipeline.default_settings(half_float=True)) != h
     with pytest.raises(ValueError):
-        pipeline.Settings(method="nope").validate()
+        pipeline.default_settings(method="nope")
+    with pytest.raises(ValueError):
+        pipeline.default_settings(no_such_option=1)
+
+
+def test_settings_take_the_core_defaults():
+    s = pipeline.default_settings()
+    assert s.sample == mc.SampleOptions()
+    # The add-on's one choice of its own: the images in the .blend are float, so no 8-bit adjustment.
+    assert s.texture == mc.TextureOptions(adjust_8bit=False)
 
 
 def _spot():
-    import meshcolors as mc
-    d = mc.load_obj(data_file("spot", "spot_triangulated.obj"))
+    d = mc.load_obj(os.path.join(DATA, "spot", "spot_triangulated.obj"))
     md = pipeline.MeshData("spot", d["positions"], d["face_sizes"], d["corner_vertices"], d["corner_uvs"],
                            np.zeros(len(d["face_sizes"]), np.int32))
-    img = mc.Image.read(data_file("spot", "spot_texture.png"))
-    return mc, md, img
+    return md
 
 
-@needs_pack
-def test_pipeline_and_shader_twin_match_core_sampler():
-    mc, md, img = _spot()
+def _spot_rgb():
     oiio = pytest.importorskip("OpenImageIO")
-    inp = oiio.ImageInput.open(data_file("spot", "spot_texture.png"))
+    inp = oiio.ImageInput.open(os.path.join(DATA, "spot", "spot_texture.png"))
     rgba = inp.read_image(oiio.UINT8)
     inp.close()
-    src = pipeline.ImageData("spot", np.ascontiguousarray(rgba[:, :, :3]), "srgb", "repeat")
-    res = pipeline.convert(mc, md, [src], pipeline.Settings(measure_error=False))
+    return pipeline.ImageData("spot", np.ascontiguousarray(rgba[:, :, :3]), "srgb", "repeat")
+
+
+def test_pipeline_and_shader_twin_match_core_sampler():
+    md = _spot()
+    res = pipeline.convert(md, [_spot_rgb()], pipeline.default_settings(measure_error=False))
     assert res.uv.shape == (len(md.corner_vertices), 2) and res.u_s.shape == res.uv.shape
     assert res.u_d.shape == (len(md.face_sizes), 2) and res.face_r.shape == (len(md.face_sizes),)
     assert res.figures["mct_paired_fraction"] > 0.9 and res.atlas is not None
-    mct = res.mct
+    assert "error_psnr" not in res.figures
+    mct = res.texture
     # queries: random interior points of random faces, at random levels of detail
     rng = np.random.default_rng(3)
     n = 4000
@@ -93,3 +108,22 @@ def test_pipeline_and_shader_twin_match_core_sampler():
     # the level-0 UVs address the same texels as the 4D coordinates at level 0
     w, h = res.level0.shape[1], res.level0.shape[0]
     assert np.abs(res.uv * [w, h] - (res.u_s + np.repeat(res.u_d, 3, axis=0))).max() < 1e-3
+
+
+def test_repack_from_stored_samples_is_deterministic_and_seam_free(tmp_path):
+    """What export does: the stored samples and levels, packed again for 8-bit files, give the
+    same bytes every time, and the 8-bit level 0 has no seam above one code value."""
+    md = _spot()
+    s = pipeline.default_settings(resolution=3, measure_error=False)
+    res = pipeline.convert(md, [_spot_rgb()], s)
+    stored = pipeline.MeshData("spot", md.positions, md.face_sizes, md.corner_vertices, res.uv,
+                               np.zeros(len(md.face_sizes), np.int32))
+    a = pipeline.repack(stored, res.face_r, res.samples, s.texture.replace(adjust_8bit=True))
+    b = pipeline.repack(stored, res.face_r, res.samples.copy(), s.texture.replace(adjust_8bit=True))
+    same = pipeline.repack(stored, res.face_r, res.samples, s.texture)  # what the .blend holds
+    assert np.array_equal(same.level(0), res.level0)
+    assert np.array_equal(a.u8("base"), b.u8("base")) and np.array_equal(a.u8("atlas"), b.u8("atlas"))
+    assert a.stats.unresolved_extras == 0
+    assert a.seam_error(0, "base", u8=True) <= 1 / 255
+    # the unadjusted float texture in the .blend and the 8-bit one share the layout
+    assert np.array_equal(a.corner_us, res.u_s) and np.array_equal(a.face_ud, res.u_d)

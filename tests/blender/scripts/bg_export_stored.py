@@ -1,0 +1,65 @@
+"""Export depends only on what the .blend stores: export right after the conversion, after a
+rename, after saving and reopening the file (and, run a second time with the saved file on the
+command line, in a new Blender) writes the same bytes; the 8-bit base PNG read back has no seam.
+ARGS: OUT.json MODEL TEXTURE WORKDIR        (convert, export x3, save WORKDIR/stored.blend)
+      OUT.json --reopen WORKDIR             (with stored.blend on the command line: export once)"""
+import hashlib
+import os
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from _prelude import ARGS, RESULT, bpy, import_obj, run, textured_material  # noqa: E402
+
+import mesh_colors  # noqa: E402
+from mesh_colors.blender import export  # noqa: E402
+from mesh_colors.core import mc  # noqa: E402
+
+
+def digests(files):
+    return {os.path.basename(f): hashlib.sha1(open(f, "rb").read()).hexdigest()
+            for f in files if not f.endswith(".json")}
+
+
+def export_to(obj, folder):
+    return digests(export.export_object(obj, folder))
+
+
+def main():
+    if ARGS[1] == "--reopen":
+        work = ARGS[2]
+        obj = bpy.data.objects["renamed"]
+        RESULT["new_session"] = export_to(obj, os.path.join(work, "new_session"))
+        return
+    model, texture, work = ARGS[1], ARGS[2], ARGS[3]
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    obj = import_obj(model)
+    obj.data.materials.append(textured_material("source", texture))
+    f = mesh_colors.convert_object(obj, resolution=3, measure_error=False)
+    RESULT["status"] = f["status"]
+    RESULT["after_conversion"] = export_to(obj, os.path.join(work, "after_conversion"))
+    obj.name = "renamed"
+    RESULT["after_rename"] = export_to(obj, os.path.join(work, "after_rename"))
+    blend = os.path.join(work, "stored.blend")
+    bpy.ops.wm.save_as_mainfile(filepath=blend)
+    bpy.ops.wm.open_mainfile(filepath=blend)
+    obj = bpy.data.objects["renamed"]
+    folder = os.path.join(work, "after_reload")
+    RESULT["after_reload"] = export_to(obj, folder)
+    # the 8-bit level 0 as a renderer loads it: the reference sampler on the file's own texels
+    mct = export.stored_texture(obj)
+    png = mc.read_texture(os.path.join(folder, "renamed", "base.png"))
+    RESULT["seam_u8_file"] = mct.seam_error(0, "base", u8=True, images=png)
+    RESULT["seam_float"] = mct.seam_error(0, "base")
+    # an edited mesh is refused with a reason, not exported from stale data
+    obj.data.vertices[0].co.x += 0.0  # geometry may move (deformation keeps the layout valid)
+    bpy.ops.object.mode_set(mode='EDIT') if False else None
+    me = obj.data
+    me.polygons[0].vertices = tuple(reversed(me.polygons[0].vertices[:]))  # corner order changed
+    try:
+        export.export_object(obj, os.path.join(work, "edited"))
+        RESULT["edited_error"] = None
+    except ValueError as exc:
+        RESULT["edited_error"] = str(exc)
+
+
+run(main)

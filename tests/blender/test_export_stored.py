@@ -1,0 +1,33 @@
+"""Export from what is stored in the .blend, never from memory (issue 8)."""
+import pytest
+
+from conftest import data_file, requires_blender, requires_core, run_blender
+
+pytestmark = [requires_blender, requires_core]
+
+
+@pytest.fixture(scope="module")
+def exported(tmp_path_factory):
+    d = tmp_path_factory.mktemp("export")
+    res, _ = run_blender("bg_export_stored.py", [d / "r.json", data_file("spot", "spot_triangulated.obj"),
+                                                 data_file("spot", "spot_texture.png"), d])
+    again, _ = run_blender("bg_export_stored.py", [d / "r2.json", "--reopen", d], blend=str(d / "stored.blend"))
+    res["new_session"] = again["new_session"]
+    return res
+
+
+def test_export_is_byte_identical_after_rename_reload_and_in_a_new_blender(exported):
+    first = exported["after_conversion"]
+    assert exported["status"] == "done"
+    assert {"base.png", "atlas.png"} <= set(first), first
+    for when in ("after_rename", "after_reload", "new_session"):
+        assert exported[when] == first, when
+
+
+def test_exported_8bit_png_has_no_seam(exported):
+    assert exported["seam_u8_file"] <= 1 / 255
+    assert exported["seam_float"] <= 1e-5
+
+
+def test_export_refuses_a_changed_mesh(exported):
+    assert "changed since it was converted" in exported["edited_error"]
