@@ -234,6 +234,15 @@ py::dict fields_dict(const T& o, const std::vector<Field<T>>& fields) {
   return d;
 }
 
+// "Name(a=1, b='x')" of a struct from its field table (Field or Readout: both have name, get).
+template <class T, class Fields>
+std::string repr_of(const char* cls, const T& o, const Fields& fields) {
+  std::string s = std::string(cls) + "(";
+  for (size_t k = 0; k < fields.size(); ++k)
+    s += std::string(k ? ", " : "") + fields[k].name + "=" + std::string(py::repr(fields[k].get(o)));
+  return s + ")";
+}
+
 template <class T>
 void bind_option_struct(py::module_& m, const char* cls, const char* doc, const std::vector<Field<T>>& fields) {
   py::class_<T> c(m, cls, doc);
@@ -255,15 +264,7 @@ void bind_option_struct(py::module_& m, const char* cls, const char* doc, const 
          if (!py::isinstance<T>(b)) return false;
          return bool(fields_dict(a, fields).equal(fields_dict(b.cast<const T&>(), fields)));
        })
-      .def("__repr__", [&fields, cls](const T& o) {
-         std::string s = std::string(cls) + "(";
-         bool first = true;
-         for (const Field<T>& f : fields) {
-           s += std::string(first ? "" : ", ") + f.name + "=" + std::string(py::repr(f.get(o)));
-           first = false;
-         }
-         return s + ")";
-       })
+      .def("__repr__", [&fields, cls](const T& o) { return repr_of(cls, o, fields); })
       .def_property_readonly_static("fields", [&fields](py::object) {
          py::list names;
          for (const Field<T>& f : fields) names.append(f.name);
@@ -293,15 +294,7 @@ void bind_result_struct(py::module_& m, const char* cls, const char* doc, const 
      for (const Readout<T>& f : fields) d[f.name] = f.get(s);
      return d;
    }, "{name: value} of every figure.")
-      .def("__repr__", [&fields, cls](const T& s) {
-        std::string out = std::string(cls) + "(";
-        bool first = true;
-        for (const Readout<T>& f : fields) {
-          out += std::string(first ? "" : ", ") + f.name + "=" + std::string(py::repr(f.get(s)));
-          first = false;
-        }
-        return out + ")";
-      });
+      .def("__repr__", [&fields, cls](const T& s) { return repr_of(cls, s, fields); });
   for (const Readout<T>& f : fields) {
     const Readout<T>* fp = &f;
     c.def_property_readonly(f.name, [fp](const T& s) { return fp->get(s); });
