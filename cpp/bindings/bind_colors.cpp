@@ -2,18 +2,36 @@
 #include <pybind11/stl.h>
 
 #include <string>
+#include <thread>
 
 #include "py_types.h"
 
 using namespace meshcolors;
 
 meshcolors::ProgressFn python_progress(py::object callback) {
-  if (callback.is_none()) return {};
+  if (callback.is_none()) {
+    // No callback: still let Ctrl-C through. Python handles signals on its main thread only, so
+    // only reports made there look (the calling thread works too); a pending KeyboardInterrupt
+    // then cancels the call and is raised from it.
+    const std::thread::id caller = std::this_thread::get_id();
+    return [caller](double) -> bool {
+      if (std::this_thread::get_id() != caller) return true;
+      py::gil_scoped_acquire gil;
+      if (PyErr_CheckSignals() != 0) throw py::error_already_set();
+      return true;
+    };
+  }
+  if (!PyCallable_Check(callback.ptr())) throw Error("progress must be a callable or None");
   auto holder = std::make_shared<py::object>(std::move(callback));
   return [holder](double fraction) -> bool {
     py::gil_scoped_acquire gil;
     py::object r = (*holder)(fraction);
-    return r.is_none() || r.cast<bool>();
+    if (r.is_none()) return true;
+    if (PyBool_Check(r.ptr())) return r.ptr() == Py_True;
+    // numpy.bool_ and other bool-like scalars, but not numbers or strings standing for one.
+    if (py::hasattr(r, "dtype") && std::string(py::str(r.attr("dtype"))) == "bool") return PyObject_IsTrue(r.ptr()) == 1;
+    throw Error("the progress callback must return None, True or False, not " +
+                std::string(py::str(py::type::handle_of(r).attr("__name__"))));
   };
 }
 
@@ -76,21 +94,21 @@ level `face_r` (S_f = 2**r), per-edge `edge_r` = min over its faces.)doc")
       .def_property_readonly("mesh", [](const PyColors& c) { return c.mesh; })
       .def_property_readonly("colors", [](py::object self) {
         const PyColors& c = self.cast<const PyColors&>();
-        return array_view<float>(c.colors.colors.data(), {py::ssize_t(c.colors.sample_count()), 4}, self);
+        return array_view<float>(c.colors.colors.data(), {py::ssize_t(c.colors.sample_count()), 4}, self, true);
       })
       .def_property_readonly("vertex_colors", [](py::object self) {
         const PyColors& c = self.cast<const PyColors&>();
-        return array_view<float>(c.colors.colors.data(), {py::ssize_t(c.colors.vertex_count), 4}, self);
+        return array_view<float>(c.colors.colors.data(), {py::ssize_t(c.colors.vertex_count), 4}, self, true);
       })
       .def_property_readonly("edge_colors", [](py::object self) {
         const PyColors& c = self.cast<const PyColors&>();
         return array_view<float>(c.colors.colors.data() + 4 * c.colors.edge_base(),
-                                 {py::ssize_t(c.colors.edge_first.back()), 4}, self);
+                                 {py::ssize_t(c.colors.edge_first.back()), 4}, self, true);
       })
       .def_property_readonly("face_colors", [](py::object self) {
         const PyColors& c = self.cast<const PyColors&>();
         return array_view<float>(c.colors.colors.data() + 4 * c.colors.face_base(),
-                                 {py::ssize_t(c.colors.face_first.back()), 4}, self);
+                                 {py::ssize_t(c.colors.face_first.back()), 4}, self, true);
       })
       .def_property_readonly("face_r", [](py::object self) {
         const PyColors& c = self.cast<const PyColors&>();
@@ -110,10 +128,10 @@ level `face_r` (S_f = 2**r), per-edge `edge_r` = min over its faces.)doc")
       })
       .def_property_readonly("sample_count", [](const PyColors& c) { return c.colors.sample_count(); })
       .def_property_readonly("stats", &stats_dict)
-      .def("evaluate", [](const PyColors& c, py::array_t<uint32_t, py::array::c_style | py::array::forcecast> faces,
+      .def("evaluate", [](const PyColors& c, py::object face_list,
                           py::array_t<float, py::array::c_style | py::array::forcecast> coords, const std::string& filter,
                           int threads) {
-        if (faces.ndim() != 1) throw Error("faces must be one-dimensional");
+        const py::array_t<uint32_t> faces = face_indices(face_list, c.mesh->mesh.face_count());
         if (coords.ndim() != 2 || coords.shape(1) != 2 || coords.shape(0) != faces.shape(0))
           throw Error("coords must have shape (n, 2) with n = len(faces)");
         const Filter fl = parse_filter(filter);
@@ -177,8 +195,7 @@ level `face_r` (S_f = 2**r), per-edge `edge_r` = min over its faces.)doc")
      py::arg("progress"), py::arg("face_r"), py::arg("weighting") = "texture");
 
   m.def("texture_error", [](std::shared_ptr<PyMesh> mesh, py::object images, const PyColors& colors, int threads) {
-    if (colors.mesh.get() != mesh.get() && colors.mesh->mesh.face_count() != mesh->mesh.face_count())
-      throw Error("these mesh colors belong to another mesh");
+    require_same_mesh(*mesh, colors);
     std::vector<Image> set = collect(images);
     TextureError e;
     {
@@ -192,7 +209,10 @@ level `face_r` (S_f = 2**r), per-edge `edge_r` = min over its faces.)doc")
     d["rmse_linear"] = e.rmse_linear;
     d["texels"] = e.texels;
     d["faces_skipped"] = e.faces_skipped;
+    d["faces_subsampled"] = e.faces_subsampled;
     return d;
   }, py::arg("mesh"), py::arg("images"), py::arg("colors"), py::arg("threads") = 0,
-     "Texture-space error (SPEC 6) on the 8-bit sRGB scale: dict(rmse, psnr, max, rmse_linear, texels, faces_skipped).");
+     "Texture-space error (SPEC 6) on the 8-bit sRGB scale: dict(rmse, psnr, max, rmse_linear, texels, faces_skipped, "
+     "faces_subsampled). Faces over 2^26 texels are measured on a regular subsample; rmse is NaN (never 0) when "
+     "nothing could be measured.");
 }

@@ -58,30 +58,55 @@ py::array index_array(py::handle obj, const char* name) {
   return std::move(out);
 }
 
+// A byte limit: a non-negative integer (numpy integers too), never a float or a bool.
+size_t byte_limit(py::handle obj) {
+  if (PyBool_Check(obj.ptr()) || !PyIndex_Check(obj.ptr())) throw Error("max_bytes must be a non-negative integer");
+  py::int_ v = py::reinterpret_steal<py::int_>(PyNumber_Index(obj.ptr()));
+  if (!v) throw py::error_already_set();
+  if (v < py::int_(0)) throw Error("max_bytes must be a non-negative integer");
+  const unsigned long long n = PyLong_AsUnsignedLongLong(v.ptr());
+  if (PyErr_Occurred()) {
+    PyErr_Clear();
+    return SIZE_MAX;
+  }
+  return size_t(n);
+}
+
 std::shared_ptr<PyMesh> make_mesh(py::handle positions, py::handle face_sizes, py::handle corner_vertices,
                                   py::handle corner_uvs, py::object face_image, bool allow_degenerate) {
+  // build_mesh copies what it keeps (the views below live only for this call), so the caller's
+  // arrays may change afterwards without touching the mesh.
   auto pm = std::make_shared<PyMesh>();
-  pm->positions = float_rows(positions, 3, "positions");
-  pm->corner_uvs = float_rows(corner_uvs, 2, "corner_uvs");
-  pm->corner_vertices = index_array(corner_vertices, "corner_vertices");
+  const py::array pos = float_rows(positions, 3, "positions");
+  const py::array uvs = float_rows(corner_uvs, 2, "corner_uvs");
+  const py::array corners = index_array(corner_vertices, "corner_vertices");
   py::array sizes = index_array(face_sizes, "face_sizes");
   py::array images;
   MeshInput in;
-  in.positions = static_cast<const float*>(pm->positions.data());
-  in.vertex_count = size_t(pm->positions.shape(0));
+  in.positions = static_cast<const float*>(pos.data());
+  in.vertex_count = size_t(pos.shape(0));
   in.face_sizes = static_cast<const uint32_t*>(sizes.data());
   in.face_count = size_t(sizes.size());
-  in.corner_vertices = static_cast<const uint32_t*>(pm->corner_vertices.data());
-  in.corner_count = size_t(pm->corner_vertices.size());
-  in.corner_uvs = static_cast<const float*>(pm->corner_uvs.data());
-  if (size_t(pm->corner_uvs.shape(0)) != in.corner_count)
-    throw Error("corner_uvs has " + std::to_string(pm->corner_uvs.shape(0)) + " rows but there are " +
+  in.corner_vertices = static_cast<const uint32_t*>(corners.data());
+  in.corner_count = size_t(corners.size());
+  in.corner_uvs = static_cast<const float*>(uvs.data());
+  if (size_t(uvs.shape(0)) != in.corner_count)
+    throw Error("corner_uvs has " + std::to_string(uvs.shape(0)) + " rows but there are " +
                 std::to_string(in.corner_count) + " corners");
+  std::vector<int32_t> image_index;
   if (!face_image.is_none()) {
-    images = py::array_t<int32_t, py::array::c_style | py::array::forcecast>::ensure(face_image);
-    if (!images || images.ndim() != 1 || size_t(images.size()) != in.face_count)
-      throw Error("face_image must be an integer array with one entry per face");
-    in.face_image = static_cast<const int32_t*>(images.data());
+    // Integers only (0.7 is not an image index), each in [0, 2^31): nothing truncated or wrapped.
+    images = index_array(face_image, "face_image");
+    if (size_t(images.size()) != in.face_count)
+      throw Error("face_image must have one entry per face (" + std::to_string(in.face_count) + "), not " +
+                  std::to_string(images.size()));
+    const uint32_t* v = static_cast<const uint32_t*>(images.data());
+    image_index.resize(in.face_count);
+    for (size_t f = 0; f < in.face_count; ++f) {
+      if (v[f] > uint32_t(INT32_MAX)) throw Error("face_image: index out of range at position " + std::to_string(f));
+      image_index[f] = int32_t(v[f]);
+    }
+    in.face_image = image_index.data();
   }
   in.allow_degenerate = allow_degenerate;
   {
@@ -142,9 +167,12 @@ A validated triangle/quad mesh with UVs and its topology.
 
 positions (V,3) float32, face_sizes (F,) int, corner_vertices (C,) int, corner_uvs (C,2) float32
 (origin bottom-left), face_image (F,) int or None (image index per face, default 0).
-float32 positions/UVs and int32/uint32 corner indices are used in place, without a copy.
-Faces with more than 4 corners are fan-triangulated from their first corner; `face_source`
-maps internal faces to input faces. Raises ValueError on bad input (NaN/inf, indices out of
+The mesh keeps its own copies of positions, UVs and corner indices (read-only views of them are
+`positions`, `corner_uvs`, `corner_vertices`): changing the arrays passed in afterwards does not
+change the mesh.
+Faces with more than 4 corners are triangulated (a fan from the first corner when the polygon is
+convex and that fan has no zero-area triangle, else ear clipping in the polygon's plane);
+`face_source` maps internal faces to input faces. Raises ValueError on bad input (NaN/inf, indices out of
 range, a vertex used twice in a face, zero-area faces unless allow_degenerate=True).)doc")
       .def(py::init(&make_mesh), py::arg("positions"), py::arg("face_sizes"), py::arg("corner_vertices"),
            py::arg("corner_uvs"), py::arg("face_image") = py::none(), py::arg("allow_degenerate") = false)
@@ -173,9 +201,18 @@ range, a vertex used twice in a face, zero-area faces unless allow_degenerate=Tr
       .def_property_readonly("boundary_edges", [](const PyMesh& p) { return p.mesh.boundary_edges; })
       .def_property_readonly("nonmanifold_edges", [](const PyMesh& p) { return p.mesh.nonmanifold_edges; })
       .def_property_readonly("ngons_triangulated", [](const PyMesh& p) { return p.mesh.ngons_triangulated; })
-      .def_readonly("positions", &PyMesh::positions)
-      .def_readonly("corner_vertices", &PyMesh::corner_vertices)
-      .def_readonly("corner_uvs", &PyMesh::corner_uvs);
+      .def_property_readonly("positions", [](py::object self) {
+        const Mesh& m = self.cast<const PyMesh&>().mesh;
+        return array_view<float>(m.positions, {py::ssize_t(m.vertex_count), 3}, self);
+      }, "(V,3) float32, the mesh's own copy (read-only).")
+      .def_property_readonly("corner_vertices", [](py::object self) {
+        const Mesh& m = self.cast<const PyMesh&>().mesh;
+        return array_view<uint32_t>(m.corner_vertices, {py::ssize_t(m.corner_count)}, self);
+      }, "(C,) uint32, the mesh's own copy (read-only).")
+      .def_property_readonly("corner_uvs", [](py::object self) {
+        const Mesh& m = self.cast<const PyMesh&>().mesh;
+        return array_view<float>(m.corner_uvs, {py::ssize_t(m.corner_count), 2}, self);
+      }, "(C,2) float32, the mesh's own copy (read-only).");
 
   py::class_<Image, std::shared_ptr<Image>>(m, "Image", R"doc(
 A source texture, held as linear-light premultiplied RGBA float32, row 0 at the top.
@@ -183,22 +220,26 @@ A source texture, held as linear-light premultiplied RGBA float32, row 0 at the 
 Image(array, colorspace="srgb", wrap="repeat"): array (H,W) or (H,W,C) with C in 1..4, uint8,
 uint16 or float (floats in [0,1] for sRGB). Image.read(path) reads any OpenImageIO format.)doc")
       .def(py::init(&image_from_array), py::arg("array"), py::arg("colorspace") = "srgb", py::arg("wrap") = "repeat")
-      .def_static("read", [](const std::string& path, py::object colorspace, const std::string& wrap) {
+      .def_static("read", [](const std::string& path, py::object colorspace, const std::string& wrap, py::object max_bytes) {
         ColorSpace space;
         const ColorSpace* override_space = nullptr;
         if (!colorspace.is_none()) space = parse_space(colorspace.cast<std::string>()), override_space = &space;
         const Wrap wr = parse_wrap(wrap);
+        const size_t limit = byte_limit(max_bytes);
         py::gil_scoped_release release;
-        return read_image(path, override_space, wr);
+        return read_image(path, override_space, wr, limit);
       }, py::arg("path"), py::arg("colorspace") = py::none(), py::arg("wrap") = "repeat",
-         "Reads an image file; colorspace None takes it from the file (8/16-bit: sRGB, float: linear). Raises OSError.")
+         py::arg("max_bytes") = size_t(8) << 30,
+         "Reads an image file; colorspace None takes it from the file (8/16-bit: sRGB, float: linear). Raises "
+         "OSError (missing, unreadable, damaged or truncated), MemoryError when its header's size needs more than "
+         "max_bytes (checked before anything is allocated).")
       .def_readonly("width", &Image::width)
       .def_readonly("height", &Image::height)
       .def_property_readonly("wrap", [](const Image& im) { return wrap_name(im.wrap); })
       .def_property_readonly("pixels", [](py::object self) {
         const Image& im = self.cast<const Image&>();
         return array_view<float>(im.texels, {im.height, im.width, 4}, self);
-      }, "(H,W,4) float32 view: linear-light premultiplied RGBA, row 0 at the top.")
+      }, "(H,W,4) float32 read-only view: linear-light premultiplied RGBA, row 0 at the top.")
       .def("sample", [](const Image& im, py::array_t<double, py::array::c_style | py::array::forcecast> uv) {
         if (uv.ndim() != 2 || uv.shape(1) != 2) throw Error("uv must have shape (n, 2)");
         py::array_t<float> out({uv.shape(0), py::ssize_t(4)});

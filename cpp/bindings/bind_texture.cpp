@@ -122,7 +122,7 @@ void bind_texture(py::module_& m) {
       .def_property_readonly("block_count", [](const PyTexture& p) { return p.tex.block_count; })
       .def_property_readonly("corner_us", [](py::object self) {
         const PyTexture& p = self.cast<const PyTexture&>();
-        return array_view<float>(p.tex.corner_us.data(), {py::ssize_t(p.tex.corner_us.size() / 2), 2}, self);
+        return array_view<float>(p.tex.corner_us.data(), {py::ssize_t(p.tex.corner_us.size() / 2), 2}, self);  // read-only
       })
       .def_property_readonly("face_ud", [](py::object self) {
         const PyTexture& p = self.cast<const PyTexture&>();
@@ -179,13 +179,13 @@ void bind_texture(py::module_& m) {
         }
         return copy_array(px.data(), {h, w, 4});
       }, py::arg("container"), py::arg("level") = 0)
-      .def("sample", [](const PyTexture& p, py::array_t<uint32_t, py::array::c_style | py::array::forcecast> faces,
+      .def("sample", [](const PyTexture& p, py::object face_list,
                         py::array_t<float, py::array::c_style | py::array::forcecast> coords, py::object lods,
                         const std::string& filter, const std::string& container, py::object images, bool u8,
                         int threads) {
         const TextureContainer c = parse_container(container);
         const TextureFilter fl = parse_texture_filter(filter);
-        if (faces.ndim() != 1) throw Error("faces must be a 1-D array");
+        const py::array_t<uint32_t> faces = face_indices(face_list, p.mesh->mesh.face_count());
         const size_t n = size_t(faces.shape(0));
         if (coords.ndim() != 2 || size_t(coords.shape(0)) != n || coords.shape(1) != 2)
           throw Error("coords must be an (n, 2) array matching faces");
@@ -244,8 +244,7 @@ void bind_texture(py::module_& m) {
                     bool exact, bool adjust_8bit, int adjust_iterations, double adjust_margin, int matching_effort,
                     int threads, size_t max_bytes, py::object progress) {
     if (!mesh || !colors) throw Error("pack needs a mesh and its colors");
-    if (colors->mesh.get() != mesh.get() && colors->mesh->mesh.face_count() != mesh->mesh.face_count())
-      throw Error("these mesh colors belong to another mesh");
+    require_same_mesh(*mesh, *colors);
     TextureOptions o;
     o.max_level = max_level;
     o.max_size = max_size;
@@ -268,17 +267,17 @@ void bind_texture(py::module_& m) {
      py::arg("adjust_8bit"), py::arg("adjust_iterations"), py::arg("adjust_margin"), py::arg("matching_effort"),
      py::arg("threads"), py::arg("max_bytes"), py::arg("progress"));
 
-  m.def("_read_texture", [](const std::string& path) {
+  m.def("_read_texture", [](const std::string& path, size_t max_bytes) {
     int real = 0;
     std::vector<TextureImage> images;
     {
       py::gil_scoped_release release;
-      images = read_texture(path, &real);
+      images = read_texture(path, &real, max_bytes);
     }
     py::list out;
     for (const TextureImage& img : images) out.append(image_array(img));
     return py::make_tuple(out, real);
-  }, py::arg("path"));
+  }, py::arg("path"), py::arg("max_bytes") = size_t(8) << 30);
 
   // Mesh colors with given levels and values, e.g. to pack colors made elsewhere.
   m.def("_colors_from_array", [](std::shared_ptr<PyMesh> mesh,

@@ -48,11 +48,44 @@ MeshColors allocate_colors(const Mesh& mesh, const uint8_t* face_r, size_t max_b
   return mc;
 }
 
+void check_colors(const Mesh& mesh, const MeshColors& colors) {
+  const size_t F = mesh.face_count(), E = mesh.edge_count();
+  auto fail = [](const std::string& why) { throw Error("these mesh colors do not belong to this mesh: " + why); };
+  if (colors.vertex_count != mesh.vertex_count) fail("another vertex count");
+  if (colors.face_r.size() != F || colors.face_first.size() != F + 1) fail("another face count");
+  if (colors.edge_r.size() != E || colors.edge_first.size() != E + 1) fail("another edge count");
+  if (colors.face_first[0] != 0 || colors.edge_first[0] != 0) fail("offsets do not start at 0");
+  for (size_t f = 0; f < F; ++f) {
+    if (colors.face_r[f] > kMaxLevel) fail("face " + std::to_string(f) + " has a level above " + std::to_string(kMaxLevel));
+    if (colors.face_first[f + 1] - colors.face_first[f] !=
+        interior_count(mesh.face_size(f), level_segments(colors.face_r[f])))
+      fail("face " + std::to_string(f) + " has the wrong number of interior samples");
+  }
+  for (size_t e = 0; e < E; ++e) {
+    uint8_t r = uint8_t(kMaxLevel);
+    for (uint32_t s = mesh.edge_side_first[e]; s < mesh.edge_side_first[e + 1]; ++s)
+      r = std::min(r, colors.face_r[mesh.edge_sides[s] / 4]);
+    if (colors.edge_r[e] != r) fail("edge " + std::to_string(e) + " is not at the lowest level of its faces");
+    if (colors.edge_first[e + 1] - colors.edge_first[e] != level_segments(r) - 1)
+      fail("edge " + std::to_string(e) + " has the wrong number of samples");
+  }
+  if (colors.colors.size() != 4 * (colors.face_base() + colors.face_first[F])) fail("the storage has another size");
+}
+
+bool same_topology(const Mesh& a, const Mesh& b) {
+  if (&a == &b) return true;
+  if (a.vertex_count != b.vertex_count || a.face_first != b.face_first || a.edge_vertices != b.edge_vertices ||
+      a.face_edges != b.face_edges)
+    return false;
+  for (size_t c = 0; c < a.face_corners.size(); ++c)
+    if (a.corner_vertices[a.face_corners[c]] != b.corner_vertices[b.face_corners[c]]) return false;
+  return true;
+}
+
 void evaluate(const Mesh& mesh, const MeshColors& colors, const uint32_t* faces, const float* coords,
               size_t count, Filter filter, float* out, int threads) {
   const size_t F = mesh.face_count();
-  if (colors.face_r.size() != F || colors.vertex_count != mesh.vertex_count)
-    throw Error("these mesh colors belong to another mesh");
+  check_colors(mesh, colors);
   for (size_t q = 0; q < count; ++q)
     if (faces[q] >= F)
       throw Error("face index out of range at query " + std::to_string(q) + " (" + std::to_string(faces[q]) +

@@ -20,21 +20,23 @@ struct ErrorSum {
   double squared = 0;         // over channels, sRGB scale
   double squared_linear = 0;  // over channels, linear light x 255 (what fit minimises)
   double max_abs = 0;
-  size_t texels = 0;
-  void add(const float* source_rgba, const float* mesh_rgba) {
+  size_t texels = 0;   // texels compared
+  double weight = 0;   // texels they stand for (a subsampled face's texel stands for stride^2)
+  void add(const float* source_rgba, const float* mesh_rgba, double w = 1.0) {
     float a[3], b[3];
     to_srgb8(source_rgba, a);
     to_srgb8(mesh_rgba, b);
     for (int c = 0; c < 3; ++c) {
       const double l = 255.0 * (double(source_rgba[c]) - mesh_rgba[c]);
-      squared_linear += l * l;
+      squared_linear += w * l * l;
       const double d = double(a[c]) - b[c];
-      squared += d * d;
+      squared += w * d * d;
       max_abs = std::max(max_abs, std::abs(d));
     }
     ++texels;
+    weight += w;
   }
-  double rmse() const { return texels ? std::sqrt(squared / (3.0 * texels)) : 0.0; }
+  double rmse() const { return texels ? std::sqrt(squared / (3.0 * weight)) : 0.0; }
 };
 
 }  // namespace meshcolors

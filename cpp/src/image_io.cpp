@@ -11,7 +11,7 @@
 
 namespace meshcolors {
 
-Image read_image(const std::string& path, const ColorSpace* space_override, Wrap wrap) {
+Image read_image(const std::string& path, const ColorSpace* space_override, Wrap wrap, size_t max_bytes) {
   // Straight (unassociated) alpha, so sRGB decoding happens before premultiplying.
   OIIO::ImageSpec config;
   config.attribute("oiio:UnassociatedAlpha", 1);
@@ -24,6 +24,13 @@ Image read_image(const std::string& path, const ColorSpace* space_override, Wrap
   const int w = spec.width, h = spec.height, nc = std::min(spec.nchannels, 4);
   if (w <= 0 || h <= 0 || w > 65536 || h > 65536 || nc < 1)
     throw IOError("image '" + path + "' has an unsupported size or channel count");
+  const bool eight_bit = spec.format == OIIO::TypeDesc::UINT8;
+  // Memory from the header alone, before any allocation: the decode buffer and the float texels.
+  const double need = double(w) * double(h) * (double(nc) * (eight_bit ? 1 : 4) + 16.0);
+  if (need > double(max_bytes))
+    throw ResourceError("image '" + path + "' is " + std::to_string(w) + " x " + std::to_string(h) +
+                        " and would need " + std::to_string(need / double(1 << 30)) + " GiB, over max_bytes = " +
+                        std::to_string(double(max_bytes) / double(1 << 30)) + " GiB");
   const bool is_float = spec.format.basetype == OIIO::TypeDesc::FLOAT || spec.format.basetype == OIIO::TypeDesc::HALF ||
                         spec.format.basetype == OIIO::TypeDesc::DOUBLE;
   ColorSpace space = is_float ? ColorSpace::Linear : ColorSpace::SRGB;
@@ -33,22 +40,27 @@ Image read_image(const std::string& path, const ColorSpace* space_override, Wrap
   else if (cs.find("linear") != std::string::npos || cs == "raw" || cs == "scene_linear") space = ColorSpace::Linear;
   if (space_override) space = *space_override;
 
-  const bool eight_bit = spec.format == OIIO::TypeDesc::UINT8;
+  // A decoder may finish read_image "successfully" on a damaged file (libjpeg fills a truncated
+  // JPEG with grey and only warns): anything it reported makes the read fail.
+  auto damaged = [&](bool ok) {
+    std::string why = in->geterror();
+    if (ok && why.empty()) return;
+    if (why.empty()) why = OIIO::geterror();
+    throw IOError("cannot read image '" + path + "': " + (why.empty() ? "the decoder failed" : why));
+  };
   Image image;
   if (eight_bit) {
     std::vector<uint8_t> pixels(size_t(w) * h * nc);
-    if (!in->read_image(0, 0, 0, nc, OIIO::TypeDesc::UINT8, pixels.data()))
-      throw IOError("cannot read image '" + path + "': " + in->geterror());
+    damaged(in->read_image(0, 0, 0, nc, OIIO::TypeDesc::UINT8, pixels.data()));
     image = make_image_u8(pixels.data(), w, h, nc, 0, space, wrap);
   } else {
     std::vector<float> pixels(size_t(w) * h * nc);
-    if (!in->read_image(0, 0, 0, nc, OIIO::TypeDesc::FLOAT, pixels.data()))
-      throw IOError("cannot read image '" + path + "': " + in->geterror());
+    damaged(in->read_image(0, 0, 0, nc, OIIO::TypeDesc::FLOAT, pixels.data()));
     for (float& v : pixels)
       if (!std::isfinite(v)) v = 0;  // NaN and infinite texels of float files read as 0 (documented)
     image = make_image(pixels.data(), w, h, nc, 0, space, wrap);
   }
-  in->close();
+  damaged(in->close());
   return image;
 }
 

@@ -20,14 +20,20 @@ int density_level(const Mesh& mesh, size_t f, const Image& image, const SampleOp
   return std::clamp(r, 0, o.max_r);
 }
 
-// RMSE of face f alone at S segments, its lattice from the face-restricted area integrals.
+// Texel centres the error-target estimate visits per face and level at most: larger footprints
+// are measured on a regular subsample (for_each_covered_texel), so the cost per face is bounded.
+constexpr uint64_t kEstimateTexels = uint64_t(1) << 18;
+
+// RMSE of face f alone at S segments, its lattice from the face-restricted area integrals;
+// +inf when the face covers texels but none could be visited (beyond 2^52 texels, or a sliver
+// between the subsample's grid points): unknown, so the caller does not take it for flat.
 double face_error(const Mesh& mesh, size_t f, uint32_t S, const Image& image, const SampleOptions& o,
                   std::vector<float>& num, std::vector<float>& den) {
   const uint32_t size = mesh.face_size(f);
   const uint64_t n = slot_count(size, S);
   num.resize(4 * n);
   den.resize(n);
-  integrate_face(mesh, f, S, image, o, nullptr, num.data(), den.data());
+  integrate_face(mesh, f, S, image, o, nullptr, num.data(), den.data(), face_weight_scale(mesh, f, image, o.weighting));
   for (uint64_t s = 0; s < n; ++s)
     for (int c = 0; c < 4; ++c) num[4 * s + c] = den[s] > 0 ? num[4 * s + c] / den[s] : 0.0f;
   ErrorSum sum;
@@ -35,11 +41,12 @@ double face_error(const Mesh& mesh, size_t f, uint32_t S, const Image& image, co
     const float* p = &num[4 * slot_index(size, S, i, j)];
     for (int c = 0; c < 4; ++c) v[c] = p[c];
   };
-  for_each_covered_texel(mesh, f, image, [&](int tx, int ty, double x, double y) {
+  const uint64_t stride = for_each_covered_texel(mesh, f, image, [&](int tx, int ty, double x, double y) {
     float value[4];
     evaluate_lattice(size, S, float(x), float(y), Filter::Linear, slot, value);
     sum.add(&image.texels[(size_t(ty) * image.width + tx) * 4], value);
-  });
+  }, kEstimateTexels, kEstimateTexels);
+  if (sum.texels == 0 && stride != 1) return INFINITY;
   return sum.rmse();
 }
 
@@ -84,13 +91,17 @@ void choose_levels_with_progress(const Mesh& mesh, const Image* images, size_t i
     return;
   }
   progress.phase(0, 1);
-  parallel_for(F, 16, o.threads, [&](size_t begin, size_t end) {
+  // One face per chunk: a face costs up to (max_r + 1) x (2^20 quadrature points + 2^18 texels),
+  // so progress (and a cancel) gets through after every face. Each face's level depends on that
+  // face only, so the chunking does not change the result.
+  parallel_for(F, 1, o.threads, [&](size_t begin, size_t end) {
     std::vector<float> num, den;
     for (size_t f = begin; f < end; ++f) {
       const Image& image = images[mesh.face_image[f]];
       const int hi = density_level(mesh, f, image, o);
       int r = 0;
-      while (r < hi && face_error(mesh, f, level_segments(r), image, o, num, den) > o.target_rmse) ++r;
+      while (r < hi && !progress.cancelled() && face_error(mesh, f, level_segments(r), image, o, num, den) > o.target_rmse)
+        ++r;
       out[f] = uint8_t(r);
     }
   }, &progress);

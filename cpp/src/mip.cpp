@@ -117,8 +117,7 @@ MeshColors downsample(const Mesh& mesh, const MeshColors& fine, const VertexEdge
 
 MeshColors mip_level(const Mesh& mesh, const MeshColors& colors, int level, int threads) {
   if (level < 0 || level > 64) throw Error("mip level " + std::to_string(level) + " is out of range [0, 64]");
-  if (colors.face_r.size() != mesh.face_count() || colors.vertex_count != mesh.vertex_count)
-    throw Error("these mesh colors belong to another mesh");
+  check_colors(mesh, colors);
   if (level == 0) return colors;
   const VertexEdges ve = vertex_edges(mesh, threads);
   MeshColors current = downsample(mesh, colors, ve, threads);

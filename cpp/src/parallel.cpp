@@ -10,20 +10,48 @@ namespace meshcolors {
 bool Progress::report(size_t done, size_t total) {
   if (cancelled()) return false;
   if (!fn_) return true;
-  double fraction = begin_ + (end_ - begin_) * (total ? double(done) / double(total) : 1.0);
-  std::lock_guard<std::mutex> lock(mutex_);
-  // At most every half percent, or every 0.1 s when progress is slow (so a cancel gets through).
-  const auto now = std::chrono::steady_clock::now();
-  if (fraction < last_ + 0.005 && fraction < 1.0 && now - last_time_ < std::chrono::milliseconds(100)) return true;
-  last_ = std::max(last_, fraction);
-  last_time_ = now;
-  try {
-    if (!(*fn_)(std::min(last_, 1.0))) cancelled_.store(true);
-  } catch (...) {
-    if (!error_) error_ = std::current_exception();
-    cancelled_.store(true);
+  const double fraction = begin_ + (end_ - begin_) * (total ? double(done) / double(total) : 1.0);
+  const auto now = Clock::now();
+  double send;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (busy_ || now < next_time_) return true;
+    if (fraction < last_ + 0.005 && now < slow_time_) return true;
+    last_ = std::max(last_, fraction);
+    send = std::min(last_, 1.0);
+    busy_ = true;
   }
+  call(send);
   return !cancelled();
+}
+
+void Progress::finish() {
+  if (!fn_ || cancelled()) return check();
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    last_ = 1.0;
+    busy_ = true;  // the workers have stopped; nothing else reports now
+  }
+  call(1.0);
+  check();
+}
+
+void Progress::call(double fraction) {
+  const auto start = Clock::now();
+  bool go = true;
+  std::exception_ptr error;
+  try {
+    go = (*fn_)(fraction);
+  } catch (...) {
+    error = std::current_exception();
+  }
+  const auto end = Clock::now();
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (error && !error_) error_ = error;
+  if (error || !go) cancelled_.store(true);
+  next_time_ = end + (end - start);
+  slow_time_ = end + std::chrono::milliseconds(100);
+  busy_ = false;
 }
 
 void Progress::fail(std::exception_ptr e) {
@@ -33,7 +61,12 @@ void Progress::fail(std::exception_ptr e) {
 }
 
 void Progress::check() {
-  if (error_) std::rethrow_exception(error_);
+  std::exception_ptr error;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    error = error_;
+  }
+  if (error) std::rethrow_exception(error);
   if (cancelled()) throw Cancelled("cancelled by the progress callback");
 }
 

@@ -15,9 +15,14 @@
 
 namespace meshcolors {
 
-// Shared by the phases of one call: maps each phase's progress into [0, 1] of the whole call,
-// calls the user's callback under a mutex at most every half percent (or 0.1 s), never with a
-// smaller fraction than before, and records a cancel or a callback exception.
+// Shared by the phases of one call: maps each phase's progress into [0, 1] of the whole call and
+// calls the user's callback, never two at once, never with a smaller fraction than before, and
+// never while holding a lock that the workers need: a worker that finds the callback busy, or
+// finds it too soon for the next call, goes on working. Throttle: the next call comes once the
+// fraction has grown by half a percent or 0.1 s have passed (so a cancel gets through on slow
+// work), and never sooner after the end of the previous call than that call took, so a slow
+// callback costs at most about half of one thread's time. finish() makes the last call, at 1.0,
+// and check() afterwards turns its answer into Cancelled or the callback's exception.
 class Progress {
  public:
   explicit Progress(const ProgressFn* fn) : fn_(fn && *fn ? fn : nullptr) {}
@@ -35,6 +40,8 @@ class Progress {
   }
   // Reports `done` of `total` items of the current phase. Returns false once cancelled.
   bool report(size_t done, size_t total);
+  // The final call at fraction 1.0 (always made when there is a callback), then check().
+  void finish();
   bool cancelled() const { return cancelled_.load(std::memory_order_relaxed); }
   void cancel() { cancelled_.store(true); }
   void fail(std::exception_ptr e);
@@ -42,11 +49,16 @@ class Progress {
   void check();
 
  private:
+  void call(double fraction);
+  using Clock = std::chrono::steady_clock;
   const ProgressFn* fn_;
   double scope_begin_ = 0, scope_end_ = 1;
   double begin_ = 0, end_ = 1;
+  // Guarded by mutex_ (held only to decide, never during the callback).
   double last_ = -1;
-  std::chrono::steady_clock::time_point last_time_{};
+  Clock::time_point next_time_{};  // no call before this (end of the last call + its duration)
+  Clock::time_point slow_time_{};  // a call is due by time after this (0.1 s after the last end)
+  bool busy_ = false;
   std::mutex mutex_;
   std::atomic<bool> cancelled_{false};
   std::exception_ptr error_;

@@ -92,6 +92,25 @@ double area_element(const Mesh& mesh, size_t f, double x, double y, Weighting we
   return std::abs(du.x * dv.y - du.y * dv.x) * double(image.width) * double(image.height);
 }
 
+double face_weight_scale(const Mesh& mesh, size_t f, const Image& image, Weighting weighting) {
+  // The area element of a triangle is constant; a quad's is bilinear in (x, y): largest at a corner.
+  double largest = 0;
+  const int corners = mesh.face_size(f) == 3 ? 1 : 4;
+  for (int k = 0; k < corners; ++k)
+    largest = std::max(largest, area_element(mesh, f, k & 1, k >> 1, weighting, image));
+  constexpr double limit = 18446744073709551616.0;  // 2^64
+  if (!(largest > limit)) return 1.0;
+  if (!std::isfinite(largest)) return std::ldexp(1.0, -960);
+  return std::ldexp(1.0, 64 - std::ilogb(largest) - 1);
+}
+
+double weight_scale(const Mesh& mesh, const Image* images, Weighting weighting) {
+  double scale = 1.0;
+  for (size_t f = 0; f < mesh.face_count(); ++f)
+    scale = std::min(scale, face_weight_scale(mesh, f, images[mesh.face_image[f]], weighting));
+  return scale;
+}
+
 double face_texel_extent(const Mesh& mesh, size_t f, const Image& image) {
   const uint32_t n = mesh.face_size(f);
   double longest = 0;

@@ -47,17 +47,26 @@ QuadratureRule face_rule(const Mesh& mesh, size_t f, uint32_t S, const Image& im
 // surface, or texels of `image` (UV area x width x height). Constant on triangles.
 double area_element(const Mesh& mesh, size_t f, double x, double y, Weighting weighting, const Image& image);
 
+// The power of two every quadrature weight of a call is multiplied by: 1 unless the largest area
+// element of any face passes 2^64 (UV extents of about 2^32 texels or more, 3D areas past 1e19),
+// then small enough that weights and their sums stay far from float overflow (3.4e38). Ratios of
+// weights, all that area and fit depend on, are unchanged (a power of two is exact).
+double weight_scale(const Mesh& mesh, const Image* images, Weighting weighting);
+// The same for face f alone (the error-target estimate works face by face).
+double face_weight_scale(const Mesh& mesh, size_t f, const Image& image, Weighting weighting);
+
 // Longest edge of face f in texels of `image`.
 double face_texel_extent(const Mesh& mesh, size_t f, const Image& image);
 
 // Calls visit(slot_indices[], phi[], count, weight, lx, ly) for every quadrature point of face f
 // at S segments: the lattice slots (indices inside the face) whose hats are non-zero there, their
 // values, the point's weight (area element in the chosen measure, never below a tiny positive
-// floor so that faces of zero area still contribute) and its texel coordinates in `frame`.
+// floor so that faces of zero area still contribute; multiplied by `scale`, see weight_scale)
+// and its texel coordinates in `frame`.
 template <class Visit>
 void for_each_quadrature_point(const Mesh& mesh, size_t f, uint32_t S, const std::vector<QuadPoint>& rule,
                                Weighting weighting, const Image& image, const TexelFrame& frame,
-                               const Visit& visit) {
+                               const Visit& visit, double scale = 1.0) {
   const uint32_t size = mesh.face_size(f);
   auto T = [&](uint32_t k) {  // corner k in local texel coordinates
     const float* t = mesh.uv(mesh.corner(f, k));
@@ -71,7 +80,7 @@ void for_each_quadrature_point(const Mesh& mesh, size_t f, uint32_t S, const std
   if (size == 3) {
     const glm::vec2 t0 = T(0), t1 = T(1) - t0, t2 = T(2) - t0;
     const float invS = 1.0f / float(S);
-    const double cell_area = std::max(area_element(mesh, f, 0, 0, weighting, image) / (2.0 * S * S), tiny);
+    const double cell_area = std::max(scale * area_element(mesh, f, 0, 0, weighting, image) / (2.0 * S * S), tiny);
     for (uint32_t j = 0; j < S; ++j)
       for (uint32_t i = 0; i + j < S; ++i) {
         for (int inverted = 0; inverted < 2; ++inverted) {
@@ -104,7 +113,7 @@ void for_each_quadrature_point(const Mesh& mesh, size_t f, uint32_t S, const std
       slots[2] = slot_index(4, S, i + 1, j + 1), slots[3] = slot_index(4, S, i, j + 1);
       for (const QuadPoint& q : rule) {
         const double x = (i + q.s) / double(S), y = (j + q.t) / double(S);
-        const double J = area_element(mesh, f, x, y, weighting, image);
+        const double J = scale * area_element(mesh, f, x, y, weighting, image);
         const float fx = float(x), fy = float(y);
         const glm::vec2 uv = (1 - fx) * (1 - fy) * u0 + fx * (1 - fy) * u1 + fx * fy * u2 + (1 - fx) * fy * u3;
         phi[0] = (1 - q.s) * (1 - q.t), phi[1] = q.s * (1 - q.t), phi[2] = q.s * q.t, phi[3] = (1 - q.s) * q.t;

@@ -8,7 +8,8 @@
 namespace meshcolors {
 
 template <class Visit>
-bool for_each_covered_texel(const Mesh& mesh, size_t f, const Image& image, const Visit& visit) {
+uint64_t for_each_covered_texel(const Mesh& mesh, size_t f, const Image& image, const Visit& visit,
+                                uint64_t exact_limit, uint64_t samples) {
   const uint32_t size = mesh.face_size(f);
   const double W = image.width, H = image.height;
   glm::dvec2 c[4];
@@ -21,8 +22,14 @@ bool for_each_covered_texel(const Mesh& mesh, size_t f, const Image& image, cons
   }
   const double x0 = std::ceil(lo_x - 0.5), x1 = std::floor(hi_x - 0.5);
   const double y0 = std::ceil(lo_y - 0.5), y1 = std::floor(hi_y - 0.5);
-  if (x1 < x0 || y1 < y0) return true;
-  if ((x1 - x0 + 1) * (y1 - y0 + 1) > double(kMaxFaceTexels)) return false;
+  if (!(std::max({std::abs(lo_x), std::abs(hi_x), std::abs(lo_y), std::abs(hi_y)}) < 4503599627370496.0)) return 0;
+  if (x1 < x0 || y1 < y0) return 1;
+  const double box = (x1 - x0 + 1) * (y1 - y0 + 1);
+  const double stride =
+      box <= double(exact_limit) ? 1.0 : std::ceil(std::sqrt(box / double(std::max<uint64_t>(samples, 1))));
+  // First multiple of the stride at or above v (the grid is anchored at 0, so a quad's two
+  // triangles visit the same grid).
+  auto grid = [stride](double v) { return stride == 1.0 ? v : std::ceil(v / stride) * stride; };
   auto cross = [](glm::dvec2 a, glm::dvec2 b) { return a.x * b.y - a.y * b.x; };
   // Triangle (a, b, d) of the footprint; `to_face` maps its barycentrics to face coordinates.
   auto raster = [&](glm::dvec2 a, glm::dvec2 b, glm::dvec2 d, bool skip_first_edge, auto&& to_face) {
@@ -30,8 +37,8 @@ bool for_each_covered_texel(const Mesh& mesh, size_t f, const Image& image, cons
     if (den == 0) return;
     double tlo_x = std::min({a.x, b.x, d.x}), thi_x = std::max({a.x, b.x, d.x});
     double tlo_y = std::min({a.y, b.y, d.y}), thi_y = std::max({a.y, b.y, d.y});
-    for (double py = std::ceil(tlo_y - 0.5); py <= std::floor(thi_y - 0.5); ++py)
-      for (double px = std::ceil(tlo_x - 0.5); px <= std::floor(thi_x - 0.5); ++px) {
+    for (double py = grid(std::ceil(tlo_y - 0.5)); py <= std::floor(thi_y - 0.5); py += stride)
+      for (double px = grid(std::ceil(tlo_x - 0.5)); px <= std::floor(thi_x - 0.5); px += stride) {
         const glm::dvec2 p(px + 0.5, py + 0.5);
         const double b1 = cross(p - a, d - a) / den, b2 = cross(b - a, p - a) / den;
         if (b1 < 0 || b2 < 0 || b1 + b2 > 1) continue;
@@ -43,7 +50,7 @@ bool for_each_covered_texel(const Mesh& mesh, size_t f, const Image& image, cons
   };
   if (size == 3) {
     raster(c[0], c[1], c[2], false, [](double b1, double b2, double* x, double* y) { *x = b1, *y = b2; });
-    return true;
+    return uint64_t(stride);
   }
   // Quads: two triangles for coverage, then Newton on the bilinear map for (u, v).
   auto refine = [&](double gx, double gy, glm::dvec2 target, double* x, double* y) {
@@ -70,7 +77,7 @@ bool for_each_covered_texel(const Mesh& mesh, size_t f, const Image& image, cons
     const glm::dvec2 t = (1 - b1 - b2) * c[0] + b1 * c[2] + b2 * c[3];
     refine(b1, b1 + b2, t, x, y);
   });
-  return true;
+  return uint64_t(stride);
 }
 
 }  // namespace meshcolors

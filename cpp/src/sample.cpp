@@ -60,6 +60,7 @@ MeshColors run(const Mesh& mesh, const Image* images, size_t image_count, const 
   progress.check();
   MeshColors colors = allocate_colors(mesh, face_r, options.max_bytes);
   SampleContext ctx{mesh, images, options, colors, slot_offsets(mesh, colors), {}, progress, options.threads};
+  ctx.weight_scale = weight_scale(mesh, images, options.weighting);
   ctx.gather = build_boundary_gather(mesh, colors, ctx.offsets, options.threads);
   progress.report(0, 1);
   progress.check();
@@ -99,7 +100,7 @@ MeshColors run(const Mesh& mesh, const Image* images, size_t image_count, const 
   if (stats_out) *stats_out = stats;
   progress.scope(0, 1);
   progress.phase(1, 1);
-  progress.report(1, 1);
+  progress.finish();  // the last call, at 1.0: its answer counts too
   return colors;
 }
 

@@ -19,7 +19,7 @@
 namespace meshcolors {
 
 void integrate_face(const Mesh& mesh, size_t f, uint32_t S, const Image& image, const SampleOptions& options,
-                    const float* base, float* num, float* den) {
+                    const float* base, float* num, float* den, double weight_scale) {
   const uint32_t size = mesh.face_size(f);
   const uint64_t n_slots = slot_count(size, S);
   std::fill(num, num + 4 * n_slots, 0.0f);
@@ -42,7 +42,7 @@ void integrate_face(const Mesh& mesh, size_t f, uint32_t S, const Image& image, 
       for (int ch = 0; ch < 4; ++ch) out[ch] += wk * c[ch];
       den[slots[k]] += wk;
     }
-  });
+  }, weight_scale);
 }
 
 void hat_integrals(SampleContext& ctx, const float* base_slots, std::vector<float>& b, std::vector<float>& mass) {
@@ -53,7 +53,7 @@ void hat_integrals(SampleContext& ctx, const float* base_slots, std::vector<floa
     for (size_t f = begin; f < end; ++f)
       integrate_face(ctx.mesh, f, level_segments(ctx.colors.face_r[f]), ctx.images[ctx.mesh.face_image[f]], ctx.options,
                      base_slots ? base_slots + 4 * ctx.offsets[f] : nullptr, num.data() + 4 * ctx.offsets[f],
-                     den.data() + ctx.offsets[f]);
+                     den.data() + ctx.offsets[f], ctx.weight_scale);
   }, &ctx.progress);
   ctx.progress.check();
   const size_t N = ctx.colors.sample_count();

@@ -37,7 +37,8 @@ void apply_mass(SampleContext& ctx, const std::vector<float>& x, std::vector<flo
       const Weighting weighting = ctx.options.weighting;
       const Image& image = ctx.images[mesh.face_image[f]];
       if (size == 3) {
-        const double A = std::max(area_element(mesh, f, 0, 0, weighting, image) / (2.0 * S * S), 1e-30) / 12.0;
+        const double A =
+            std::max(ctx.weight_scale * area_element(mesh, f, 0, 0, weighting, image) / (2.0 * S * S), 1e-30) / 12.0;
         const double m[9] = {2 * A, A, A, A, 2 * A, A, A, A, 2 * A};
         for (uint32_t j = 0; j < S; ++j)
           for (uint32_t i = 0; i + j < S; ++i) {
@@ -57,7 +58,9 @@ void apply_mass(SampleContext& ctx, const std::vector<float>& x, std::vector<flo
             double m[16] = {0};
             for (const QuadPoint& q : gauss) {
               const double x = (i + q.s) / double(S), yv = (j + q.t) / double(S);
-              const double J = std::max(area_element(mesh, f, x, yv, weighting, image) / (double(S) * S), 1e-30) * q.w;
+              const double J =
+                  std::max(ctx.weight_scale * area_element(mesh, f, x, yv, weighting, image) / (double(S) * S), 1e-30) *
+                  q.w;
               const double phi[4] = {(1 - q.s) * (1 - q.t), q.s * (1 - q.t), q.s * q.t, (1 - q.s) * q.t};
               for (int a = 0; a < 4; ++a)
                 for (int b = 0; b < 4; ++b) m[a * 4 + b] += J * phi[a] * phi[b];

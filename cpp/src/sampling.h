@@ -20,6 +20,7 @@ struct SampleContext {
   BoundaryGather gather;
   Progress& progress;
   int threads;
+  double weight_scale = 1.0;  // every quadrature and mass weight is multiplied by it (weight_scale())
   size_t slot_total() const { return offsets.back(); }
 };
 
@@ -28,7 +29,7 @@ struct SampleContext {
 // when base is null; den (1 per slot) the integral of hat (the lumped mass). Both overwritten.
 // Used by the area and fit samplers and by the error-target policy (on a single face).
 void integrate_face(const Mesh& mesh, size_t f, uint32_t S, const Image& image, const SampleOptions& options,
-                    const float* base, float* num, float* den);
+                    const float* base, float* num, float* den, double weight_scale = 1.0);
 
 // The same for every face, gathered onto the stored samples (4 channels, and 1 for the mass).
 void hat_integrals(SampleContext& ctx, const float* base_slots, std::vector<float>& b, std::vector<float>& mass);

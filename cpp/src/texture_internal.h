@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <string>
 
 #include "lattice.h"
 #include "meshcolors/meshcolors.h"
@@ -45,6 +46,14 @@ inline void texel_value(const TexelRef& r, const float* samples, float out[4]) {
 
 // texture_fill.cpp: fills t.levels, t.level_colors, t.extras, t.interps, t.level_samples from
 // the level-0 colors (adjusted when asked) once the layout is in place.
+// Files: `bytes` written to `path` through a temporary file next to it (every write() and the
+// close() checked, then renamed over `path`), so a full disk or any I/O error is an IOError and
+// leaves neither a truncated `path` nor the temporary behind.
+void write_file(const std::string& path, const unsigned char* bytes, size_t size);
+// Testing only: the next writes fail with ENOSPC once this many bytes of a file are written
+// (-1: off, the default). Lets the tests fill the disk without a small filesystem.
+void set_write_fault_for_testing(long long bytes);
+
 void fill_texture(const Mesh& mesh, const TextureOptions& options, MeshColors colors, MeshColorTexture& t,
                   Progress& progress);
 

@@ -1,10 +1,16 @@
 // Mesh color texture files (C. Yuksel, "Mesh Color Textures", HPG 2017) with OpenImageIO:
 // 8-bit sRGB PNG of the base or atlas image, half EXR with the chain as real MIP levels, float
 // TIFF with one subimage per level; and reading any of them back.
+#include <OpenImageIO/filesystem.h>
 #include <OpenImageIO/imageio.h>
+#include <fcntl.h>
+#include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
+#include <cerrno>
 #include <cmath>
+#include <cstring>
 #include <memory>
 #include <string>
 
@@ -38,15 +44,104 @@ std::vector<Part> parts(const MeshColorTexture& t, TextureContainer container, i
   return {{container == TextureContainer::Base ? 0 : level, 0, 0}};
 }
 
-void write_all(std::unique_ptr<OIIO::ImageOutput>& out, const std::string& path) {
-  if (!out->close()) throw IOError("cannot write '" + path + "': " + out->geterror());
+std::atomic<long long> g_write_fault{-1};
+
+std::string temporary_name(const std::string& path) {
+  static std::atomic<unsigned> counter{0};
+  return path + ".tmp" + std::to_string(long(::getpid())) + "-" + std::to_string(counter++);
 }
 
-std::unique_ptr<OIIO::ImageOutput> create(const std::string& path) {
-  auto out = OIIO::ImageOutput::create(path);
-  if (!out) throw IOError("cannot write '" + path + "': " + OIIO::geterror());
-  return out;
+// OpenImageIO encodes PNG and EXR into memory (no disk I/O inside OpenEXR or libpng, which on a
+// full disk hang or report success); write_file() then puts the bytes on disk, every byte
+// checked. TIFF cannot go through memory (OIIO 2.4's TIFF writer rewinds its output for every
+// subimage): libtiff writes a temporary file next to the target (it checks its writes), which is
+// renamed over the target only when everything succeeded.
+struct Encoder {
+  std::string path, temp;
+  std::vector<unsigned char> bytes;
+  OIIO::Filesystem::IOVecOutput proxy{bytes};
+  std::unique_ptr<OIIO::ImageOutput> out;
+  bool done = false;
+
+  explicit Encoder(const std::string& p) : path(p) {
+    out = OIIO::ImageOutput::create(path);
+    if (!out) throw IOError("cannot write '" + path + "': " + OIIO::geterror());
+    if (std::string(out->format_name()) == "tiff") {
+      const size_t dot = path.find_last_of('.'), slash = path.find_last_of('/');
+      const std::string ext = dot != std::string::npos && (slash == std::string::npos || dot > slash) ? path.substr(dot) : "";
+      temp = temporary_name(path) + ext;
+    } else if (!out->supports("ioproxy") || !out->set_ioproxy(&proxy)) {
+      throw IOError("cannot write '" + path + "': this format cannot be encoded in memory");
+    }
+  }
+  ~Encoder() {
+    if (!done && !temp.empty()) {
+      out.reset();
+      ::unlink(temp.c_str());
+    }
+  }
+  // The name to give OpenImageIO's open().
+  const std::string& target() const { return temp.empty() ? path : temp; }
+  void fail() const {
+    std::string why = out->geterror();
+    throw IOError("cannot write '" + path + "': " + (why.empty() ? "the encoder failed" : why));
+  }
+  void finish() {
+    // The return values decide (libtiff 4.5 under OIIO 2.4 leaves a spurious Exif error message on
+    // every multi-subimage TIFF).
+    if (!out->close()) fail();
+    if (temp.empty()) {
+      write_file(path, bytes.data(), bytes.size());
+    } else if (::rename(temp.c_str(), path.c_str()) != 0) {
+      throw IOError("cannot write '" + path + "': " + std::strerror(errno));
+    }
+    done = true;
+  }
+};
+
+}  // namespace
+
+void set_write_fault_for_testing(long long bytes) { g_write_fault.store(bytes); }
+
+void write_file(const std::string& path, const unsigned char* bytes, size_t size) {
+  const std::string tmp = temporary_name(path);
+  auto error = [&](int err) { return IOError("cannot write '" + path + "': " + std::strerror(err)); };
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
+  if (fd < 0) throw error(errno);
+  auto fail = [&](int err) {
+    ::close(fd);
+    ::unlink(tmp.c_str());
+    throw error(err);
+  };
+  const long long fault = g_write_fault.load();
+  size_t done = 0;
+  while (done < size) {
+    size_t chunk = std::min<size_t>(size - done, size_t(1) << 20);
+    if (fault >= 0) {
+      if (done >= size_t(fault)) fail(ENOSPC);
+      chunk = std::min(chunk, size_t(fault) - done);
+    }
+    const ssize_t k = ::write(fd, bytes + done, chunk);
+    if (k < 0) {
+      if (errno == EINTR) continue;
+      fail(errno);
+    }
+    if (k == 0) fail(ENOSPC);
+    done += size_t(k);
+  }
+  if (::close(fd) != 0) {  // network filesystems report a full disk here
+    const int err = errno;
+    ::unlink(tmp.c_str());
+    throw error(err);
+  }
+  if (::rename(tmp.c_str(), path.c_str()) != 0) {
+    const int err = errno;
+    ::unlink(tmp.c_str());
+    throw error(err);
+  }
 }
+
+namespace {
 
 }  // namespace
 
@@ -111,17 +206,17 @@ void write_texture_png(const std::string& path, const MeshColorTexture& t, Textu
   if (container == TextureContainer::Chain) container = TextureContainer::Base;
   int W, H;
   const std::vector<uint8_t> px = texture_u8(t, container, 0, &W, &H);
-  auto out = create(path);
+  Encoder enc(path);
   OIIO::ImageSpec spec(W, H, 4, OIIO::TypeDesc::UINT8);
   spec.attribute("oiio:ColorSpace", "sRGB");
   spec.attribute("oiio:UnassociatedAlpha", 1);  // the bytes are straight alpha already
-  if (!out->open(path, spec) || !out->write_image(OIIO::TypeDesc::UINT8, px.data()))
-    throw IOError("cannot write '" + path + "': " + out->geterror());
-  write_all(out, path);
+  if (!enc.out->open(enc.target(), spec) || !enc.out->write_image(OIIO::TypeDesc::UINT8, px.data())) enc.fail();
+  enc.finish();
 }
 
 void write_texture_exr(const std::string& path, const MeshColorTexture& t) {
-  auto out = create(path);
+  Encoder enc(path);
+  auto& out = enc.out;
   if (!out->supports("mipmap")) throw IOError("'" + path + "': this format cannot hold MIP levels");
   // OpenEXR's chain goes down to 1x1 (round down): past L, 2x2 box filtering.
   std::vector<TextureImage> levels = texture_images(t, TextureContainer::Chain);
@@ -154,14 +249,14 @@ void write_texture_exr(const std::string& path, const MeshColorTexture& t) {
     spec.attribute("compression", "zip");
     spec.attribute("meshcolors:levels", t.level_count);
     const auto mode = l == 0 ? OIIO::ImageOutput::Create : OIIO::ImageOutput::AppendMIPLevel;
-    if (!out->open(path, spec, mode) || !out->write_image(OIIO::TypeDesc::FLOAT, levels[l].texels.data()))
-      throw IOError("cannot write '" + path + "': " + out->geterror());
+    if (!out->open(enc.target(), spec, mode) || !out->write_image(OIIO::TypeDesc::FLOAT, levels[l].texels.data())) enc.fail();
   }
-  write_all(out, path);
+  enc.finish();
 }
 
 void write_texture_tiff(const std::string& path, const MeshColorTexture& t) {
-  auto out = create(path);
+  Encoder enc(path);
+  auto& out = enc.out;
   if (t.level_count > 1 && !out->supports("multiimage"))
     throw IOError("'" + path + "': this format cannot hold several subimages");
   for (int l = 0; l < t.level_count; ++l) {
@@ -171,13 +266,12 @@ void write_texture_tiff(const std::string& path, const MeshColorTexture& t) {
     spec.attribute("compression", "zip");
     spec.attribute("meshcolors:levels", t.level_count);
     const auto mode = l == 0 ? OIIO::ImageOutput::Create : OIIO::ImageOutput::AppendSubimage;
-    if (!out->open(path, spec, mode) || !out->write_image(OIIO::TypeDesc::FLOAT, img.texels.data()))
-      throw IOError("cannot write '" + path + "': " + out->geterror());
+    if (!out->open(enc.target(), spec, mode) || !out->write_image(OIIO::TypeDesc::FLOAT, img.texels.data())) enc.fail();
   }
-  write_all(out, path);
+  enc.finish();
 }
 
-std::vector<TextureImage> read_texture(const std::string& path, int* real_levels) {
+std::vector<TextureImage> read_texture(const std::string& path, int* real_levels, size_t max_bytes) {
   OIIO::ImageSpec config;
   config.attribute("oiio:UnassociatedAlpha", 1);  // 8-bit files: raw straight alpha, decoded below
   auto in = OIIO::ImageInput::open(path, &config);
@@ -187,6 +281,13 @@ std::vector<TextureImage> read_texture(const std::string& path, int* real_levels
   }
   std::vector<TextureImage> images;
   int declared = -1;
+  double total = 0;  // bytes of the images so far, checked against max_bytes from each header
+  auto damaged = [&](bool ok) {
+    std::string why = in->geterror();
+    if (ok && why.empty()) return;
+    if (why.empty()) why = OIIO::geterror();
+    throw IOError("cannot read '" + path + "': " + (why.empty() ? "the decoder failed" : why));
+  };
   for (int sub = 0; in->seek_subimage(sub, 0); ++sub) {
     for (int mip = 0; in->seek_subimage(sub, mip); ++mip) {
       const OIIO::ImageSpec& spec = in->spec();
@@ -195,9 +296,13 @@ std::vector<TextureImage> read_texture(const std::string& path, int* real_levels
         throw IOError("'" + path + "' has an unsupported size or channel count");
       if (declared < 0) declared = spec.get_int_attribute("meshcolors:levels", -1);
       const bool eight = spec.format == OIIO::TypeDesc::UINT8;
+      total += double(W) * double(H) * 16.0;
+      if (total + double(W) * double(H) * 4.0 * nc > double(max_bytes))
+        throw ResourceError("'" + path + "' would need more than max_bytes = " +
+                            std::to_string(double(max_bytes) / double(1 << 30)) + " GiB to read");
       std::vector<float> px(size_t(W) * H * nc);
-      if (!in->read_image(sub, mip, 0, nc, OIIO::TypeDesc::FLOAT, px.data()))
-        throw IOError("cannot read '" + path + "': " + in->geterror());
+      (void)in->geterror();  // clear what seeking reported (the loops end on a failed seek)
+      damaged(in->read_image(sub, mip, 0, nc, OIIO::TypeDesc::FLOAT, px.data()));
       TextureImage img;
       img.width = W, img.height = H, 
       img.texels.resize(size_t(W) * H * 4);
@@ -217,7 +322,8 @@ std::vector<TextureImage> read_texture(const std::string& path, int* real_levels
       images.push_back(std::move(img));
     }
   }
-  in->close();
+  (void)in->geterror();
+  damaged(in->close());
   if (images.empty()) throw IOError("'" + path + "' holds no image");
   if (real_levels) *real_levels = declared > 0 ? std::min<int>(declared, int(images.size())) : int(images.size());
   return images;

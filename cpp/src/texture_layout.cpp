@@ -208,13 +208,7 @@ bool place(Layout& lay, const TextureOptions& o) {
 void validate(const Mesh& mesh, const MeshColors& colors, const TextureOptions& o) {
   const size_t F = mesh.face_count();
   if (F == 0) throw Error("pack: the mesh has no faces");
-  if (colors.face_r.size() != F || colors.edge_r.size() != mesh.edge_count() ||
-      colors.vertex_count != mesh.vertex_count || colors.face_first.size() != F + 1 ||
-      colors.edge_first.size() != mesh.edge_count() + 1 ||
-      colors.colors.size() != 4 * (colors.face_base() + colors.face_first.back()))
-    throw Error("pack: the mesh colors do not belong to this mesh");
-  for (uint8_t r : colors.face_r)
-    if (r > kMaxLevel) throw Error("pack: a face resolution is above kMaxLevel");
+  check_colors(mesh, colors);
   if (o.max_level < -1 || o.max_level > kMaxLevel)
     throw Error("pack: max_level = " + std::to_string(o.max_level) + " is out of range [-1, " + std::to_string(kMaxLevel) + "]");
   if (o.max_size < 2 || o.max_size > (1 << 20)) throw Error("pack: max_size must be in [2, 1048576]");
@@ -406,6 +400,7 @@ MeshColorTexture pack_texture(const Mesh& mesh, const MeshColors& input, const T
   t.stats.texel_efficiency_chain = unique / chain_texels;
   t.stats.texel_efficiency_atlas = unique / (double(p.atlas_w) * double(p.atlas_h));
   t.stats.seconds = seconds_since(t0);
+  progress.finish();  // the last call, at 1.0: its answer counts too
   return t;
 }
 

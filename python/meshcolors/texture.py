@@ -99,13 +99,14 @@ def sample_count(mesh, face_r) -> int:
     return int(_core._sample_count(mesh, np.asarray(face_r, np.int64)))
 
 
-def read_texture(path: Union[str, os.PathLike], all_levels: bool = False) -> List[np.ndarray]:
+def read_texture(path: Union[str, os.PathLike], all_levels: bool = False, max_bytes: int = 8 << 30) -> List[np.ndarray]:
     """Reads a texture file (any OpenImageIO format; written by MCT.write) as a list of (H, W, 4)
     linear premultiplied float32 images, row 0 at top: the MIP levels of an EXR, the subimages of a
     TIFF, the one image of a PNG (decoded from 8-bit sRGB, straight alpha premultiplied). EXR
     chains go down to 1x1; the levels past the texture's own (box-filtered padding) are dropped
-    unless all_levels. Pass the list to MCT.sample(images=...). Raises OSError."""
-    images, real = _core._read_texture(os.fspath(path))
+    unless all_levels. Pass the list to MCT.sample(images=...). Raises OSError (also on a damaged or
+    truncated file), MemoryError when the headers' sizes need more than max_bytes."""
+    images, real = _core._read_texture(os.fspath(path), max_bytes)
     return list(images) if all_levels else list(images[:real])
 
 
@@ -280,7 +281,7 @@ class MCT:
             'base' (level 0 only). images: that container's images, e.g. from read_texture();
             default the texture's own (with u8=True: its 8-bit images, decoded).
         Texel centres at +0.5, clamp to edge; coordinates outside a face are clamped onto it."""
-        faces = np.ascontiguousarray(faces, np.uint32).reshape(-1)
+        faces = np.asarray(faces).reshape(-1)  # integers only, checked in range by the core (no wrap)
         coords = np.ascontiguousarray(coords, np.float32).reshape(-1, 2)
         if lod is not None:
             lod = np.ascontiguousarray(np.broadcast_to(np.asarray(lod, np.float32), faces.shape))

@@ -11,10 +11,10 @@ from meshes import cube, grid, noise_image
 def test_mesh_views_and_topology():
     positions, sizes, corners, uvs = grid(3)
     mesh = mc.Mesh(positions, sizes, corners, uvs)
-    # float32 positions/UVs and int32 corners are used in place.
-    assert np.shares_memory(mesh.positions, positions)
-    assert np.shares_memory(mesh.corner_uvs, uvs)
-    assert np.shares_memory(mesh.corner_vertices, corners)
+    # The mesh keeps its own copies, exposed read-only.
+    for view, given in ((mesh.positions, positions), (mesh.corner_uvs, uvs), (mesh.corner_vertices, corners)):
+        assert not np.shares_memory(view, given) and not view.flags.writeable
+        np.testing.assert_array_equal(view, given)
     assert mesh.face_count == 18 and mesh.vertex_count == 16
     assert mesh.vertex_count - mesh.edge_count + mesh.face_count == 1
     edges = mesh.edges

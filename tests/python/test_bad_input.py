@@ -147,7 +147,9 @@ def test_uvs_far_outside_the_unit_square():
     colors = mc.sample(mesh, [image], "area", "density")
     err = mc.texture_error(mesh, [image], colors)
     assert time.perf_counter() - t < 30
-    assert err["faces_skipped"] == mesh.face_count
+    # Measured on a subsample (never skipped into a perfect score).
+    assert err["faces_subsampled"] == mesh.face_count and err["faces_skipped"] == 0
+    assert np.isfinite(err["rmse"]) and err["rmse"] > 0
 
 
 finite = st.one_of(st.floats(-1e6, 1e6, width=32), st.sampled_from([np.nan, np.inf, -np.inf, 2.0 ** 100, 0.0]))

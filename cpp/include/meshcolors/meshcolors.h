@@ -16,8 +16,8 @@
 //  - UV origin is the bottom-left of the image (OpenGL, Blender, OBJ); texel centres at +0.5.
 //
 // All entry points throw meshcolors::Error (or a subclass) on bad input; none crashes or hangs.
-// Plain data in and out: pointers, counts and strides; the Mesh keeps views of the caller's
-// positions, UVs and corner indices, which must outlive it.
+// Plain data in and out: pointers, counts and strides. build_mesh copies the caller's positions,
+// UVs and corner indices (validating the copy), so the caller may change or free them afterwards.
 #pragma once
 
 #include <cstddef>
@@ -71,13 +71,18 @@ struct MeshInput {
   bool allow_degenerate = false;
 };
 
-// Faces with more than 4 corners are triangulated as a fan from their first corner (exact for
-// convex polygons); triangles and quads are kept. Internal face f comes from input face
+// Faces with more than 4 corners are triangulated: as a fan from their first corner when the
+// polygon is convex in its plane and no fan triangle has zero area (the common case), otherwise
+// by ear clipping in the polygon's plane, which makes no zero-area triangle where the polygon
+// allows it; triangles and quads are kept. Internal face f comes from input face
 // face_source[f]. Throws Error on: an empty mesh, NaN/inf positions or UVs, a corner index out
 // of range, a face using one vertex twice, a face size < 3, sizes not adding up to corner_count,
 // a face_image < 0, and (unless allow_degenerate) faces of zero area in 3D or UV.
 struct Mesh {
-  // Views of the caller's arrays.
+  // Views of the mesh's own copies of the input arrays (position_stride 3, uv_stride 2); the
+  // storage is shared by copies of the Mesh and never changes after build_mesh.
+  std::shared_ptr<const std::vector<float>> position_storage, uv_storage;
+  std::shared_ptr<const std::vector<uint32_t>> corner_storage;
   const float* positions = nullptr;
   size_t vertex_count = 0;
   size_t position_stride = 3;
@@ -150,8 +155,12 @@ Image make_image_u8(const uint8_t* pixels, int width, int height, int channels, 
 // Reads any file OpenImageIO reads. The color space comes from the file's metadata
 // (oiio:ColorSpace); where it says nothing, 8- and 16-bit files are sRGB and float files linear.
 // `space_override` (when not null) forces it. NaN and infinite texels of float files read as 0.
-// Throws IOError when the file is missing or unreadable.
-Image read_image(const std::string& path, const ColorSpace* space_override, Wrap wrap);
+// Throws IOError when the file is missing, unreadable or damaged (truncated files included: any
+// error or warning the decoder reports is an IOError, never a half-decoded image), and
+// ResourceError when the header's size would need more than max_bytes (decode buffer and the
+// RGBA float texels), checked from the header before anything is allocated.
+Image read_image(const std::string& path, const ColorSpace* space_override, Wrap wrap,
+                 size_t max_bytes = size_t(8) << 30);
 
 // Bilinear tap at UV (origin bottom-left), honouring the image's wrap mode. Writes 4 floats.
 void sample_bilinear(const Image& image, double u, double v, float out[4]);
@@ -171,6 +180,16 @@ struct MeshColors {
   uint64_t edge_base() const { return vertex_count; }
   uint64_t face_base() const { return vertex_count + (edge_first.empty() ? 0 : edge_first.back()); }
 };
+
+// Throws Error unless `colors` fit `mesh`: one level (<= kMaxLevel) and the matching interior
+// sample count per face, each edge at the lowest level of its faces with its sample count, and
+// storage of exactly that size. Every function that takes a mesh and colors calls it, so colors
+// that pass can be read safely with this mesh.
+void check_colors(const Mesh& mesh, const MeshColors& colors);
+
+// Whether two meshes share their topology: vertex count, faces (internal, with their corners'
+// vertices in order) and edges. Colors made for one then mean the same on the other.
+bool same_topology(const Mesh& a, const Mesh& b);
 
 // Number of stored samples for the given per-face levels (nothing allocated).
 size_t count_samples(const Mesh& mesh, const uint8_t* face_r);
@@ -261,11 +280,17 @@ struct TextureError {
   double max_abs = 0;  // largest channel difference, 8-bit sRGB scale
   double rmse_linear = 0;  // the same texels in linear light (premultiplied) x 255: fit's objective
   size_t texels = 0;   // texel-face pairs compared
-  size_t faces_skipped = 0;  // faces covering more than 64M texel centres (absurd UVs)
+  // Faces whose footprint's bounding box holds more than 2^26 texel centres are measured on a
+  // regular subsample of about 2^16 of them, each standing for its share of the face.
+  size_t faces_subsampled = 0;
+  // Faces beyond 2^52 texels (no texel position is exact there): not measured. When nothing
+  // could be measured because of them, rmse, rmse_linear and psnr are NaN (never a perfect 0).
+  size_t faces_skipped = 0;
 };
 
 // For every source texel whose centre a face covers in UV space (wrapped into the image), the
 // texel's value against the mesh colors evaluated (linear filter) at the same surface point.
+// Throws Error when the colors do not fit the mesh (check_colors).
 TextureError texture_error(const Mesh& mesh, const Image* images, size_t image_count,
                            const MeshColors& colors, int threads = 0);
 

@@ -211,7 +211,10 @@ std::vector<int32_t> texture_claims(const Mesh& mesh, const MeshColorTexture& te
                                     TextureContainer container, int level,
                                     std::vector<int32_t>* owner = nullptr);
 
-// Files (OpenImageIO).
+// Files (OpenImageIO). Writers encode the whole file in memory, then write it to a temporary file
+// next to `path`, checking every write and the close, and rename it over `path`: an I/O error or
+// a full disk throws IOError and leaves no partial file, and no disk I/O happens inside the
+// codec libraries (OpenEXR could hang on a full disk).
 // PNG: 8-bit sRGB of the Base image (level 0 as a plain UV atlas) or of the Atlas.
 void write_texture_png(const std::string& path, const MeshColorTexture& texture, TextureContainer container);
 // EXR: half, linear, premultiplied, tiled, with the chain as real mip levels. OpenEXR wants the
@@ -223,7 +226,10 @@ void write_texture_tiff(const std::string& path, const MeshColorTexture& texture
 // Reads every MIP level (or, where there are none, every subimage) of a file as linear
 // premultiplied float images, row 0 at top; 8-bit files are decoded from sRGB and their
 // straight alpha premultiplied. `real_levels` (optional) receives "meshcolors:levels" when the
-// file has it, else the number of images. Throws IOError.
-std::vector<TextureImage> read_texture(const std::string& path, int* real_levels = nullptr);
+// file has it, else the number of images. Throws IOError (also on a damaged or truncated file:
+// any error the decoder reports), ResourceError when the images would need more than max_bytes
+// (checked from each header before its pixels are allocated).
+std::vector<TextureImage> read_texture(const std::string& path, int* real_levels = nullptr,
+                                       size_t max_bytes = size_t(8) << 30);
 
 }  // namespace meshcolors
