@@ -292,14 +292,17 @@ std::vector<TextureImage> read_texture(const std::string& path, int* real_levels
     for (int mip = 0; in->seek_subimage(sub, mip); ++mip) {
       const OIIO::ImageSpec& spec = in->spec();
       const int W = spec.width, H = spec.height, nc = spec.nchannels;
-      if (W <= 0 || H <= 0 || W > (1 << 20) || H > (1 << 20) || nc < 1 || double(W) * H > 2e9)
+      if (W <= 0 || H <= 0 || W > (1 << 20) || H > (1 << 20) || nc < 1 || nc > 1024)
         throw IOError("'" + path + "' has an unsupported size or channel count");
-      if (declared < 0) declared = spec.get_int_attribute("meshcolors:levels", -1);
-      const bool eight = spec.format == OIIO::TypeDesc::UINT8;
+      // From the header, before the pixels are allocated: the decode buffer and the RGBA texels.
       total += double(W) * double(H) * 16.0;
       if (total + double(W) * double(H) * 4.0 * nc > double(max_bytes))
-        throw ResourceError("'" + path + "' would need more than max_bytes = " +
+        throw ResourceError("'" + path + "' is " + std::to_string(W) + " x " + std::to_string(H) +
+                            " and would need more than max_bytes = " +
                             std::to_string(double(max_bytes) / double(1 << 30)) + " GiB to read");
+      if (double(W) * H > 2e9) throw IOError("'" + path + "' has an unsupported size");
+      if (declared < 0) declared = spec.get_int_attribute("meshcolors:levels", -1);
+      const bool eight = spec.format == OIIO::TypeDesc::UINT8;
       std::vector<float> px(size_t(W) * H * nc);
       (void)in->geterror();  // clear what seeking reported (the loops end on a failed seek)
       damaged(in->read_image(sub, mip, 0, nc, OIIO::TypeDesc::FLOAT, px.data()));
