@@ -12,7 +12,7 @@ option(MESHCOLORS_TESTS "Build the GoogleTest suite" ON)
 option(MESHCOLORS_PYTHON "Build the Python module meshcolors._core" ON)
 option(MESHCOLORS_BENCHMARKS "Build the Google Benchmark microbenchmarks" OFF)
 option(MESHCOLORS_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
-option(MESHCOLORS_FUZZ "Build the libFuzzer harness tests/fuzz/fuzz_core (clang only; implies ASan+UBSan)" OFF)
+option(MESHCOLORS_FUZZ "Build the libFuzzer harnesses tests/fuzz/fuzz_core and fuzz_image (clang only; implies ASan+UBSan)" OFF)
 
 if(MESHCOLORS_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
@@ -84,7 +84,12 @@ if(MESHCOLORS_BENCHMARKS)
 endif()
 
 if(MESHCOLORS_FUZZ)
+  # fuzz_core: mesh arrays, options and tiny images through the whole core; fuzz_image: image
+  # files through the decoders and the mesh color texture's reference sampler.
   add_executable(fuzz_core ${CMAKE_CURRENT_SOURCE_DIR}/tests/fuzz/fuzz_core.cpp)
   target_link_libraries(fuzz_core PRIVATE meshcolors)
   target_link_options(fuzz_core PRIVATE -fsanitize=fuzzer)
+  add_executable(fuzz_image ${CMAKE_CURRENT_SOURCE_DIR}/tests/fuzz/fuzz_image.cpp)
+  target_link_libraries(fuzz_image PRIVATE meshcolors meshcolors_oiio)
+  target_link_options(fuzz_image PRIVATE -fsanitize=fuzzer)
 endif()

@@ -1,11 +1,11 @@
 #!/usr/bin/env bash
 # Sets everything up (scripts/setup.sh) and runs every test: GoogleTest through ctest, then
 # pytest with Debian's /usr/bin/python3, then the C++ tests again under AddressSanitizer and
-# UndefinedBehaviorSanitizer (clang, build-asan/) and the libFuzzer harness tests/fuzz/fuzz_core
-# for a bounded time. Exits non-zero when any test fails, a sanitizer reports, or the fuzzer
-# finds a crash (the input is left in build-asan/crash-*).
+# UndefinedBehaviorSanitizer (clang, build-asan/) and the libFuzzer harnesses tests/fuzz/fuzz_core
+# and fuzz_image for a bounded time. Exits non-zero when any test fails, a sanitizer reports, or a
+# fuzzer finds a crash (the input is left in build-asan/crash-*).
 #   MESHCOLORS_SANITIZE_TESTS=0   skip the sanitizer and fuzzing stage
-#   FUZZ_SECONDS=60               fuzzing time (0 skips fuzzing)
+#   FUZZ_SECONDS=60               fuzzing time in all (0 skips fuzzing): 2/3 fuzz_core, 1/3 fuzz_image
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
@@ -26,12 +26,22 @@ if [[ "${MESHCOLORS_SANITIZE_TESTS:-1}" == 1 ]]; then
   (cd "$ASAN" && ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 UBSAN_OPTIONS=print_stacktrace=1 \
      ctest --output-on-failure -j2 --timeout 600 \
        -E 'Stress\.DegenerateTextureSizes|Stress\.MaxLevel|TextureModels\..*blub')
-  if [[ "${FUZZ_SECONDS:-60}" != 0 ]]; then
-    mkdir -p "$ASAN/fuzz-corpus"
-    # Corpus kept between runs in build-asan/fuzz-corpus; tests/fuzz/regressions holds inputs
-    # that once found bugs (run first, every time).
-    "$ASAN/fuzz_core" -max_total_time="${FUZZ_SECONDS:-60}" -timeout=30 -rss_limit_mb=2048 \
-      -artifact_prefix="$ASAN/" -print_final_stats=1 "$ASAN/fuzz-corpus" tests/fuzz/regressions 2>&1 \
-      | grep -v -E '^#[0-9]+[[:space:]]+(NEW|REDUCE|pulse)' || { echo "fuzz_core: crash, see $ASAN/crash-*"; exit 1; }
+  FUZZ=${FUZZ_SECONDS:-60}
+  if [[ "$FUZZ" != 0 ]]; then
+    # Corpora kept between runs in build-asan/fuzz-corpus-*; the checked-in seeds
+    # (tests/fuzz/corpus/*, real small meshes and image files, made by tests/fuzz/make_corpus.py)
+    # and tests/fuzz/regressions (inputs that once found bugs) are read first, every time.
+    fuzz() {  # harness, seconds, seed folders...
+      local name=$1 seconds=$2
+      shift 2
+      local log="$ASAN/fuzz-$name.log" status=0
+      mkdir -p "$ASAN/fuzz-corpus-$name"
+      "$ASAN/fuzz_$name" -max_total_time="$seconds" -timeout=30 -rss_limit_mb=2048 -artifact_prefix="$ASAN/" \
+        -print_final_stats=1 "$ASAN/fuzz-corpus-$name" "$@" > "$log" 2>&1 || status=$?
+      grep -v -E '^#[0-9]+[[:space:]]+(NEW|REDUCE|pulse)' "$log" || true
+      if [[ $status != 0 ]]; then echo "fuzz_$name: crash, see $ASAN/crash-* and $log"; exit 1; fi
+    }
+    fuzz core $(( FUZZ * 2 / 3 > 1 ? FUZZ * 2 / 3 : 1 )) tests/fuzz/corpus/core tests/fuzz/regressions
+    fuzz image $(( FUZZ / 3 > 1 ? FUZZ / 3 : 1 )) tests/fuzz/corpus/image
   fi
 fi

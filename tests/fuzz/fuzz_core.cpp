@@ -5,7 +5,8 @@
 // is a finding. Sizes are kept tiny so each input runs in milliseconds.
 //
 //   cmake -S . -B build-fuzz -DCMAKE_CXX_COMPILER=clang++ -DMESHCOLORS_FUZZ=ON -DMESHCOLORS_PYTHON=OFF -DMESHCOLORS_TESTS=OFF
-//   cmake --build build-fuzz -j2 --target fuzz_core && build-fuzz/fuzz_core -max_total_time=60 tests/fuzz/corpus
+//   cmake --build build-fuzz -j2 --target fuzz_core && build-fuzz/fuzz_core -max_total_time=60 corpus tests/fuzz/corpus/core
+// Seeds (real small meshes in this byte format): tests/fuzz/corpus/core, made by make_corpus.py.
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
@@ -134,7 +135,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     const MeshColors mip = mip_level(mesh, c, in.u8() % 8, 1);
     check_finite(mip.colors.data(), mip.colors.size());
     const TextureError e = texture_error(mesh, images.data(), images.size(), c, 1);
-    if (!std::isfinite(e.rmse)) std::abort();
+    // NaN only when nothing could be measured because some face lies past 2^52 texels.
+    if (!std::isfinite(e.rmse) && !(std::isnan(e.rmse) && e.faces_skipped > 0 && e.texels == 0)) std::abort();
 
     TextureOptions to;
     to.adjust_8bit = flags & 8;
