@@ -213,6 +213,6 @@ level `face_r` (S_f = 2**r), per-edge `edge_r` = min over its faces.)doc")
     return d;
   }, py::arg("mesh"), py::arg("images"), py::arg("colors"), py::arg("threads") = 0,
      "Texture-space error (SPEC 6) on the 8-bit sRGB scale: dict(rmse, psnr, max, rmse_linear, texels, faces_skipped, "
-     "faces_subsampled). Faces over 2^26 texels are measured on a regular subsample; rmse is NaN (never 0) when "
+     "faces_subsampled). Faces over 2^22 texels are measured on a regular subsample; rmse is NaN (never 0) when "
      "nothing could be measured.");
 }

@@ -35,10 +35,12 @@ Image make(const T* pixels, int width, int height, int channels, size_t row_stri
       const bool gray = channels <= 2;
       for (int c = 0; c < 3; ++c) rgba[c] = decode(p[gray ? 0 : c], false);
       rgba[3] = (channels == 2 || channels == 4) ? decode(p[channels - 1], true) : 1.0f;
+      for (int c = 0; c < 3; ++c) rgba[c] *= rgba[3];
+      // After decoding and premultiplying: finite values can overflow there (3e38 x 3e38).
       for (int c = 0; c < 4; ++c)
         if (!std::isfinite(rgba[c]))
-          throw Error("image contains a NaN or infinite value at pixel (" + std::to_string(x) + ", " + std::to_string(y) + ")");
-      for (int c = 0; c < 3; ++c) rgba[c] *= rgba[3];
+          throw Error("image contains a NaN or infinite value at pixel (" + std::to_string(x) + ", " + std::to_string(y) +
+                      ") (or one past float range once decoded and premultiplied)");
       float* out = &(*storage)[(size_t(y) * width + x) * 4];
       for (int c = 0; c < 4; ++c) {
         out[c] = rgba[c];

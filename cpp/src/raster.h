@@ -5,8 +5,11 @@
 
 namespace meshcolors {
 
-constexpr uint64_t kMaxFaceTexels = uint64_t(1) << 26;  // texture_error: larger faces are subsampled
-constexpr uint64_t kFaceTexelSamples = uint64_t(1) << 16;  // texture_error: texels visited on those
+// texture_error: faces whose bounding box holds more texel centres than this are subsampled (a
+// face over a 2048^2 texture's whole area: evaluating every texel costs seconds per face), on
+// about kFaceTexelSamples centres (statistically far more than an RMSE needs).
+constexpr uint64_t kMaxFaceTexels = uint64_t(1) << 22;
+constexpr uint64_t kFaceTexelSamples = uint64_t(1) << 18;
 
 // Calls visit(texel_x, texel_y, x, y) for the texel centres inside face f's UV footprint: the
 // texel index wrapped by the image's wrap mode (row 0 at the top) and the face coordinates of

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <utility>
 
 #include "srgb.h"
 
@@ -37,8 +38,26 @@ uint64_t for_each_covered_texel(const Mesh& mesh, size_t f, const Image& image, 
     if (den == 0) return;
     double tlo_x = std::min({a.x, b.x, d.x}), thi_x = std::max({a.x, b.x, d.x});
     double tlo_y = std::min({a.y, b.y, d.y}), thi_y = std::max({a.y, b.y, d.y});
-    for (double py = grid(std::ceil(tlo_y - 0.5)); py <= std::floor(thi_y - 0.5); py += stride)
-      for (double px = grid(std::ceil(tlo_x - 0.5)); px <= std::floor(thi_x - 0.5); px += stride) {
+    // Per row, only the span where the row crosses the triangle (the three barycentrics are
+    // linear in x), widened by a margin far above their rounding, so the exact test below sees
+    // the same centres as a walk over the whole bounding box would, at a cost of rows + span
+    // instead of the box (slivers along a diagonal).
+    const double s1 = (d.y - a.y) / den, s2 = -(b.y - a.y) / den, s0 = -(s1 + s2);  // d/dx of b1, b2, b0
+    const double margin = 2.0 + 1e-7 * (thi_x - tlo_x);
+    const double x_first = grid(std::ceil(tlo_x - 0.5)), x_last = std::floor(thi_x - 0.5);
+    for (double py = grid(std::ceil(tlo_y - 0.5)); py <= std::floor(thi_y - 0.5); py += stride) {
+      const glm::dvec2 q(x_first + 0.5, py + 0.5);
+      const double f1 = cross(q - a, d - a) / den, f2 = cross(b - a, q - a) / den, f0 = 1 - f1 - f2;
+      double lo = x_first, hi = x_last;
+      bool empty = false;
+      for (const auto& [f, slope] : {std::pair<double, double>{f0, s0}, {f1, s1}, {f2, s2}}) {
+        if (slope > 0) lo = std::max(lo, x_first - f / slope - margin);
+        else if (slope < 0) hi = std::min(hi, x_first - f / slope + margin);
+        else if (f < -1e-9) empty = true;
+      }
+      if (empty || !(lo <= hi)) continue;
+      const double start = lo <= x_first ? x_first : grid(std::ceil(lo));
+      for (double px = start; px <= hi; px += stride) {
         const glm::dvec2 p(px + 0.5, py + 0.5);
         const double b1 = cross(p - a, d - a) / den, b2 = cross(b - a, p - a) / den;
         if (b1 < 0 || b2 < 0 || b1 + b2 > 1) continue;
@@ -47,6 +66,7 @@ uint64_t for_each_covered_texel(const Mesh& mesh, size_t f, const Image& image, 
         to_face(b1, b2, &x, &y);
         visit(wrap_texel(int64_t(px), image.width, image.wrap), wrap_texel(int64_t(py), image.height, image.wrap), x, y);
       }
+    }
   };
   if (size == 3) {
     raster(c[0], c[1], c[2], false, [](double b1, double b2, double* x, double* y) { *x = b1, *y = b2; });

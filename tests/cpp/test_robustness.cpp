@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <filesystem>
@@ -12,6 +13,7 @@
 
 #include "meshcolors/meshcolors.h"
 #include "parallel.h"
+#include "raster.h"
 #include "test_helpers.h"
 #include "texture_internal.h"
 
@@ -242,4 +244,81 @@ TEST(MeshInputCopy, LaterChangesToTheInputDoNotReachTheMesh) {
   EXPECT_EQ(got.colors, want.colors);
   const Mesh copy = m;  // copies share the storage
   EXPECT_EQ(copy.positions, m.positions);
+}
+
+// Items 6, 7 (cost): the texel walk visits per row only the span the face crosses, so slivers
+// along a diagonal cost their rows and texels, not their bounding box; it visits exactly the
+// centres a walk over the whole box with the same test visits, in the same order.
+TEST(TexelWalk, SpanWalkVisitsWhatTheBoxWalkVisits) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> u(-0.3f, 1.3f);
+  const Image image = affine_image(37, 23);
+  for (int trial = 0; trial < 300; ++trial) {
+    const bool quad = trial % 3 == 0;
+    MeshData d;
+    const int n = quad ? 4 : 3;
+    for (int k = 0; k < n; ++k) d.positions.insert(d.positions.end(), {float(k == 1 || k == 2), float(k >= 2), 0.0f});
+    if (!quad) d.positions[7] = 1.0f;
+    d.sizes = {uint32_t(n)};
+    for (int k = 0; k < n; ++k) {
+      d.corners.push_back(uint32_t(k));
+      d.uvs.push_back(u(rng));
+      d.uvs.push_back(trial % 7 == 0 ? d.uvs.back() * 0.999f + 0.0005f : u(rng));  // some slivers
+    }
+    MeshInput in = d.input();
+    in.allow_degenerate = true;
+    Mesh mesh;
+    try {
+      mesh = build_mesh(in);
+    } catch (const Error&) {
+      continue;
+    }
+    std::vector<std::array<double, 4>> walked, boxed;
+    for_each_covered_texel(mesh, 0, image, [&](int tx, int ty, double x, double y) { walked.push_back({double(tx), double(ty), x, y}); });
+    // The box walk with the same test (triangles (0,1,2) and, for quads, (0,2,3) minus its first edge).
+    glm::dvec2 c[4];
+    for (int k = 0; k < n; ++k) {
+      const float* t = mesh.uv(mesh.corner(0, k));
+      c[k] = glm::dvec2(double(t[0]) * image.width, (1.0 - double(t[1])) * image.height);
+    }
+    auto cross = [](glm::dvec2 a, glm::dvec2 b) { return a.x * b.y - a.y * b.x; };
+    auto box = [&](glm::dvec2 a, glm::dvec2 b, glm::dvec2 e, bool skip) {
+      const double den = cross(b - a, e - a);
+      if (den == 0) return;
+      for (double py = std::ceil(std::min({a.y, b.y, e.y}) - 0.5); py <= std::floor(std::max({a.y, b.y, e.y}) - 0.5); ++py)
+        for (double px = std::ceil(std::min({a.x, b.x, e.x}) - 0.5); px <= std::floor(std::max({a.x, b.x, e.x}) - 0.5); ++px) {
+          const glm::dvec2 p(px + 0.5, py + 0.5);
+          const double b1 = cross(p - a, e - a) / den, b2 = cross(b - a, p - a) / den;
+          if (b1 < 0 || b2 < 0 || b1 + b2 > 1 || (skip && b2 == 0)) continue;
+          boxed.push_back({double(wrap_texel(int64_t(px), image.width, image.wrap)),
+                           double(wrap_texel(int64_t(py), image.height, image.wrap)), 0, 0});
+        }
+    };
+    box(c[0], c[1], c[2], false);
+    if (quad) box(c[0], c[2], c[3], true);
+    ASSERT_EQ(walked.size(), boxed.size()) << trial;
+    for (size_t k = 0; k < walked.size(); ++k) {
+      EXPECT_EQ(walked[k][0], boxed[k][0]);
+      EXPECT_EQ(walked[k][1], boxed[k][1]);
+    }
+  }
+  // A sliver along the diagonal of a 6144^2 texel box covers a few thousand centres.
+  MeshData d;
+  d.positions = {0, 0, 0, 1, 1, 0, 1, 1.001f, 0};
+  d.sizes = {3};
+  d.corners = {0, 1, 2};
+  d.uvs = {0, 0, 1, 1, 1, 1.0001f};
+  std::vector<float> px(8192 * 8192 / 64 * 4, 0.5f);
+  const Image big = make_image(px.data(), 1024, 1024, 4, 0, ColorSpace::Linear, Wrap::Repeat);
+  MeshInput in = d.input();
+  in.allow_degenerate = true;
+  for (float& t : d.uvs) t *= 6.0f;  // 6 repeats of 1024: a box of 6144^2, walked exactly
+  in = d.input();
+  in.allow_degenerate = true;
+  const Mesh sliver = build_mesh(in);
+  size_t visited = 0;
+  const auto start = std::chrono::steady_clock::now();
+  EXPECT_EQ(for_each_covered_texel(sliver, 0, big, [&](int, int, double, double) { ++visited; }, uint64_t(1) << 26), 1u);
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), 0.2);
+  EXPECT_LT(visited, 20000u);
 }

@@ -222,7 +222,7 @@ def test_ctrl_c_interrupts_a_long_call_without_a_callback():  # item 6
 
 def test_error_target_never_takes_a_huge_face_for_flat():  # item 7
     image = mc.Image(noise_image(256, 256))
-    # Each face's footprint: (256 * 64)^2 / 2 texel centres, past the exact-walk limit of 2^26.
+    # Each face's footprint: (256 * 64)^2 / 2 texel centres, past the exact-walk limits (2^18 for the estimate, 2^22 for texture_error).
     mesh = mc.Mesh(*grid(1, uv_scale=64.0))
     colors = mc.sample(mesh, image, "point", mc.ErrorTarget(2.0), max_r=3)
     assert list(colors.face_r) == [3, 3]  # noise: the cap, never r = 0
@@ -325,6 +325,12 @@ def test_image_size_is_checked_against_max_bytes_before_allocating(tmp_path):  #
         mc.read_texture(small, max_bytes=100)
     with pytest.raises(ValueError):
         mc.Image.read(small, max_bytes=1.5)
+
+
+def test_image_values_past_float_range_once_premultiplied_are_refused():  # found by fuzz_image
+    px = np.full((2, 2, 4), 3e38, np.float32)  # finite, but 3e38 x 3e38 is not
+    with pytest.raises(ValueError, match="float range"):
+        mc.Image(px, "linear")
 
 
 # -- 13, 14: polygons ------------------------------------------------------------------------------

@@ -146,7 +146,8 @@ struct Image {
 // From interleaved pixels with 1 (gray), 2 (gray, alpha), 3 (RGB) or 4 (RGBA) channels, rows
 // row_stride elements apart (0: width * channels). Values of an SRGB image are decoded with the
 // sRGB transfer function (alpha stays linear); alpha is then premultiplied. Throws Error on
-// sizes <= 0 or > 65536, a bad channel count, or NaN/infinite values.
+// sizes <= 0 or > 65536, a bad channel count, or NaN/infinite values (also values that pass the
+// float range once decoded and premultiplied).
 Image make_image(const float* pixels, int width, int height, int channels, size_t row_stride,
                  ColorSpace space, Wrap wrap);
 Image make_image_u8(const uint8_t* pixels, int width, int height, int channels, size_t row_stride,
@@ -280,8 +281,8 @@ struct TextureError {
   double max_abs = 0;  // largest channel difference, 8-bit sRGB scale
   double rmse_linear = 0;  // the same texels in linear light (premultiplied) x 255: fit's objective
   size_t texels = 0;   // texel-face pairs compared
-  // Faces whose footprint's bounding box holds more than 2^26 texel centres are measured on a
-  // regular subsample of about 2^16 of them, each standing for its share of the face.
+  // Faces whose footprint's bounding box holds more than 2^22 texel centres are measured on a
+  // regular subsample of about 2^18 of them, each standing for its share of the face.
   size_t faces_subsampled = 0;
   // Faces beyond 2^52 texels (no texel position is exact there): not measured. When nothing
   // could be measured because of them, rmse, rmse_linear and psnr are NaN (never a perfect 0).
