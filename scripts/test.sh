@@ -34,11 +34,14 @@ if [[ "${MESHCOLORS_SANITIZE_TESTS:-1}" == 1 ]]; then
     fuzz() {  # harness, seconds, seed folders...
       local name=$1 seconds=$2
       shift 2
-      local log="$ASAN/fuzz-$name.log" status=0
+      local log="$ASAN/fuzz-$name.log" status=0 env=()
       mkdir -p "$ASAN/fuzz-corpus-$name"
-      "$ASAN/fuzz_$name" -max_total_time="$seconds" -timeout=30 -rss_limit_mb=2048 -artifact_prefix="$ASAN/" \
+      # OpenImageIO 2.4's PNG reader leaks a string on damaged files (libpng longjmp()s over it):
+      # suppressed by name, which needs full stacks for allocations.
+      [[ $name == image ]] && env=(ASAN_OPTIONS=fast_unwind_on_malloc=0 LSAN_OPTIONS=suppressions="$PWD/tests/fuzz/lsan.supp")
+      env "${env[@]}" "$ASAN/fuzz_$name" -max_total_time="$seconds" -timeout=30 -rss_limit_mb=2048 -artifact_prefix="$ASAN/" \
         -print_final_stats=1 "$ASAN/fuzz-corpus-$name" "$@" > "$log" 2>&1 || status=$?
-      grep -v -E '^#[0-9]+[[:space:]]+(NEW|REDUCE|pulse)' "$log" || true
+      grep -v -E '^#[0-9]+[[:space:]]+(NEW|REDUCE|pulse)|^libpng (error|warning)' "$log" || true
       if [[ $status != 0 ]]; then echo "fuzz_$name: crash, see $ASAN/crash-* and $log"; exit 1; fi
     }
     fuzz core $(( FUZZ * 2 / 3 > 1 ? FUZZ * 2 / 3 : 1 )) tests/fuzz/corpus/core tests/fuzz/regressions

@@ -154,7 +154,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     }
     sample_texture(mesh, t, timg.data(), timg.size(), container, faces.data(), coords.data(), lods.data(), faces.size(),
                    TextureFilter(in.u8() % 3), out.data(), 1);
-    check_finite(out.data(), out.size());
+    for (size_t q = 0; q < faces.size(); ++q)  // a NaN level of detail gives NaN (documented)
+      if (!std::isnan(lods[q])) check_finite(out.data() + 4 * q, 4);
     {
       const double seam = texture_seam_error(mesh, t, timg.data(), timg.size(), container, 0, 2, 1);
       if (!std::isfinite(seam)) std::abort();
