@@ -323,8 +323,10 @@ const std::vector<Readout<TextureStats>>& texture_stats_fields() {
 
 const std::vector<Readout<TextureError>>& texture_error_fields() {
   using S = TextureError;
-  static const std::vector<Readout<S>> f = {MC_OUT(S, rmse),        MC_OUT(S, psnr),   MC_OUT(S, max_abs),
-                                            MC_OUT(S, rmse_linear), MC_OUT(S, texels), MC_OUT(S, faces_skipped)};
+  static const std::vector<Readout<S>> f = {MC_OUT(S, rmse),          MC_OUT(S, psnr),
+                                            MC_OUT(S, max_abs),       MC_OUT(S, rmse_linear),
+                                            MC_OUT(S, texels),        MC_OUT(S, faces_skipped),
+                                            MC_OUT(S, faces_subsampled)};
   return f;
 }
 
@@ -347,6 +349,6 @@ TextureOptions(max_size=8192, adjust_8bit=False); assignment validates (ValueErr
                                    texture_stats_fields());
   bind_result_struct<TextureError>(m, "TextureError",
                                    "Texture-space error (SPEC 6) on the 8-bit sRGB scale: rmse, psnr, max_abs, "
-                                   "rmse_linear (linear light x 255), texels compared, faces skipped.",
+                                   "rmse_linear (linear light x 255), texels compared, faces skipped and faces measured on a subsample.",
                                    texture_error_fields());
 }

@@ -76,7 +76,7 @@ void bind_texture(py::module_& m) {
       .def_property_readonly("block_count", [](const PyTexture& p) { return p.tex.block_count; })
       .def_property_readonly("corner_us", [](py::object self) {
         const PyTexture& p = self.cast<const PyTexture&>();
-        return array_view<float>(p.tex.corner_us.data(), {py::ssize_t(p.tex.corner_us.size() / 2), 2}, self);
+        return array_view<float>(p.tex.corner_us.data(), {py::ssize_t(p.tex.corner_us.size() / 2), 2}, self);  // read-only
       })
       .def_property_readonly("face_ud", [](py::object self) {
         const PyTexture& p = self.cast<const PyTexture&>();
@@ -133,13 +133,13 @@ void bind_texture(py::module_& m) {
         }
         return copy_array(px.data(), {h, w, 4});
       }, py::arg("container"), py::arg("level") = 0)
-      .def("sample", [](const PyTexture& p, py::array_t<uint32_t, py::array::c_style | py::array::forcecast> faces,
+      .def("sample", [](const PyTexture& p, py::object face_list,
                         py::array_t<float, py::array::c_style | py::array::forcecast> coords, py::object lods,
                         const std::string& filter, const std::string& container, py::object images, bool u8,
                         int threads) {
         const TextureContainer c = parse_container(container);
         const TextureFilter fl = parse_texture_filter(filter);
-        if (faces.ndim() != 1) throw Error("faces must be a 1-D array");
+        const py::array_t<uint32_t> faces = face_indices(face_list, p.mesh->mesh.face_count());
         const size_t n = size_t(faces.shape(0));
         if (coords.ndim() != 2 || size_t(coords.shape(0)) != n || coords.shape(1) != 2)
           throw Error("coords must be an (n, 2) array matching faces");
@@ -186,6 +186,7 @@ void bind_texture(py::module_& m) {
   m.def("_pack", [](std::shared_ptr<PyMesh> mesh, std::shared_ptr<PyColors> colors, const TextureOptions& options,
                     py::object progress) {
     if (!mesh || !colors) throw Error("pack needs a mesh and its colors");
+    require_same_mesh(*mesh, *colors);
     TextureOptions o = options;
     o.progress = python_progress(progress);
     auto out = std::make_shared<PyTexture>();
@@ -197,17 +198,17 @@ void bind_texture(py::module_& m) {
     return out;
   }, py::arg("mesh"), py::arg("colors"), py::arg("options"), py::arg("progress") = py::none());
 
-  m.def("_read_texture", [](const std::string& path) {
+  m.def("_read_texture", [](const std::string& path, size_t max_bytes) {
     int real = 0;
     std::vector<TextureImage> images;
     {
       py::gil_scoped_release release;
-      images = read_texture(path, &real);
+      images = read_texture(path, &real, max_bytes);
     }
     py::list out;
     for (const TextureImage& img : images) out.append(image_array(img));
     return py::make_tuple(out, real);
-  }, py::arg("path"));
+  }, py::arg("path"), py::arg("max_bytes") = size_t(8) << 30);
 
   // Mesh colors with given levels and values, e.g. to pack colors made elsewhere.
   m.def("_colors_from_array", [](std::shared_ptr<PyMesh> mesh,

@@ -195,7 +195,10 @@ double texture_seam_error(const Mesh& mesh, const MeshColorTexture& texture, con
                           size_t image_count, TextureContainer container, int level,
                           int points_per_segment = 4, int threads = 0, bool srgb_scale = false);
 
-// Files (OpenImageIO).
+// Files (OpenImageIO). Writers encode the whole file in memory, then write it to a temporary file
+// next to `path`, checking every write and the close, and rename it over `path`: an I/O error or
+// a full disk throws IOError and leaves no partial file, and no disk I/O happens inside the
+// codec libraries (OpenEXR could hang on a full disk).
 // PNG: 8-bit sRGB of the Base image (level 0 as a plain UV atlas) or of the Atlas.
 void write_texture_png(const std::string& path, const MeshColorTexture& texture, TextureContainer container);
 // EXR: half, linear, premultiplied, tiled, with the chain as real mip levels. OpenEXR wants the
@@ -207,7 +210,10 @@ void write_texture_tiff(const std::string& path, const MeshColorTexture& texture
 // Reads every MIP level (or, where there are none, every subimage) of a file as linear
 // premultiplied float images, row 0 at top; 8-bit files are decoded from sRGB and their
 // straight alpha premultiplied. `real_levels` (optional) receives "meshcolors:levels" when the
-// file has it, else the number of images. Throws IOError.
-std::vector<TextureImage> read_texture(const std::string& path, int* real_levels = nullptr);
+// file has it, else the number of images. Throws IOError (also on a damaged or truncated file:
+// any error the decoder reports), ResourceError when the images would need more than max_bytes
+// (checked from each header before its pixels are allocated).
+std::vector<TextureImage> read_texture(const std::string& path, int* real_levels = nullptr,
+                                       size_t max_bytes = size_t(8) << 30);
 
 }  // namespace meshcolors
