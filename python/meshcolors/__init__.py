@@ -17,7 +17,7 @@ from typing import Callable, Optional, Sequence, Union
 from . import _core
 from ._core import (HAS_OPENIMAGEIO, MAX_LEVEL, Cancelled, Image, Mesh, MeshColors, SampleOptions, SampleStats,  # noqa: F401
                     TextureError, TextureOptions, TextureStats)
-from ._options import options_with
+from ._options import check_progress, options_with
 from ._version import __version__  # noqa: F401
 from .obj import load_obj  # noqa: F401
 
@@ -55,7 +55,8 @@ def sample(mesh: Mesh, images: Union[Image, Sequence[Image]], options: Optional[
     The GIL is released while working; results do not depend on options.threads.
     Raises ValueError on bad arguments, MemoryError when the result would exceed max_bytes.
     """
-    return _core._sample(mesh, images, options_with(SampleOptions, options, overrides), face_r, progress)
+    return _core._sample(mesh, images, options_with(SampleOptions, options, overrides), face_r,
+                         check_progress(progress))
 
 
 def texture_error(mesh: Mesh, images: Union[Image, Sequence[Image]], colors: MeshColors,

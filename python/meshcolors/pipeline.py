@@ -15,7 +15,7 @@ import numpy as np
 
 from . import _core
 from ._core import Cancelled, Image, Mesh, MeshColors, SampleOptions, TextureError, TextureOptions
-from ._options import options_with
+from ._options import check_progress, options_with
 from .texture import MCT, pack
 
 # Share of the progress range each stage reports in (sampling dominates: measured on spot at the
@@ -86,6 +86,7 @@ def convert(mesh: Mesh, images: Union[Image, Sequence[Image]], sample_options: O
     if unknown:
         raise ValueError(f"convert: no option named {', '.join(sorted(unknown))} (SampleOptions: "
                          f"{', '.join(SampleOptions.fields)}; TextureOptions: {', '.join(TextureOptions.fields)})")
+    check_progress(progress)
     so = options_with(SampleOptions, sample_options, s_over)
     to = options_with(TextureOptions, texture_options, t_over)
     seconds = {}

@@ -50,7 +50,7 @@ import numpy as np
 
 from . import _core
 from ._core import TextureOptions, TextureStats
-from ._options import options_with
+from ._options import check_progress, options_with
 
 __all__ = ["MCT", "pack", "read_texture", "colors_from_array", "sample_count"]
 
@@ -78,7 +78,7 @@ def pack(mesh, colors, options: Optional[TextureOptions] = None, *,
     Raises ValueError on bad input, MemoryError when it cannot fit max_size or max_bytes.
     """
     o = options_with(TextureOptions, options, overrides)
-    mct = MCT(_core._pack(mesh, colors, o, progress))
+    mct = MCT(_core._pack(mesh, colors, o, check_progress(progress)))
     s = mct.stats
     if s.lowered_steps:
         warnings.warn(f"pack: the texture did not fit max_size = {o.max_size}; lowered the largest faces' "

@@ -179,4 +179,8 @@ def test_convert_runs_the_three_stages_with_progress_and_cancel():
             mc.convert(mesh, [img], resolution=3, progress=lambda f, s: s != stop_at)
     with pytest.raises(ValueError):
         mc.convert(mesh, [img], no_such_option=1)
+    for call in (lambda: mc.convert(mesh, [img], progress=1), lambda: mc.sample(mesh, [img], progress="x"),
+                 lambda: mc.pack(mesh, r.colors, progress=0.5)):
+        with pytest.raises(ValueError):
+            call()
     assert mc.convert(mesh, [img], measure=False).error is None
