@@ -93,7 +93,7 @@ void choose_levels_with_progress(const Mesh& mesh, const Image* images, size_t i
   progress.phase(0, 1);
   progress.report(0, 1);  // a first call (and a chance to cancel) before any face is measured
   progress.check();
-  // One face per chunk: a face costs up to (max_r + 1) x (2^20 quadrature points + 2^18 texels),
+  // One face per chunk: a face costs up to (max_r + 1) x (1024^2 quadrature sub-cells + 2^18 texels),
   // so progress (and a cancel) gets through after every face. Each face's level depends on that
   // face only, so the chunking does not change the result.
   parallel_for(F, 1, o.threads, [&](size_t begin, size_t end) {
