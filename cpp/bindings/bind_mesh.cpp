@@ -11,9 +11,46 @@ Wrap parse_wrap(const std::string& s) {
   if (s == "repeat") return Wrap::Repeat;
   if (s == "mirror") return Wrap::Mirror;
   if (s == "clamp") return Wrap::Clamp;
-  throw Error("wrap must be 'repeat', 'mirror' or 'clamp', not '" + s + "'");
+  if (s == "clip") return Wrap::Clip;
+  throw Error("wrap must be 'repeat', 'mirror', 'clamp' or 'clip', not '" + s + "'");
 }
-const char* wrap_name(Wrap w) { return w == Wrap::Repeat ? "repeat" : w == Wrap::Mirror ? "mirror" : "clamp"; }
+const char* wrap_name(Wrap w) {
+  return w == Wrap::Repeat ? "repeat" : w == Wrap::Mirror ? "mirror" : w == Wrap::Clamp ? "clamp" : "clip";
+}
+// wrap: one name for both axes or a pair (u, v).
+void parse_wraps(py::handle obj, Wrap* u, Wrap* v) {
+  if (py::isinstance<py::str>(obj)) {
+    *u = *v = parse_wrap(obj.cast<std::string>());
+    return;
+  }
+  if (py::isinstance<py::sequence>(obj)) {
+    auto seq = obj.cast<py::sequence>();
+    if (seq.size() == 2 && py::isinstance<py::str>(seq[0]) && py::isinstance<py::str>(seq[1])) {
+      *u = parse_wrap(seq[0].cast<std::string>());
+      *v = parse_wrap(seq[1].cast<std::string>());
+      return;
+    }
+  }
+  throw Error("wrap must be a name ('repeat', 'mirror', 'clamp', 'clip') or a pair of names (u, v)");
+}
+py::object wrap_value(const Image& im) {
+  if (im.wrap_u == im.wrap_v) return py::str(wrap_name(im.wrap_u));
+  return py::make_tuple(wrap_name(im.wrap_u), wrap_name(im.wrap_v));
+}
+Interpolation parse_interpolation(const std::string& s) {
+  if (s == "linear") return Interpolation::Linear;
+  if (s == "closest") return Interpolation::Closest;
+  if (s == "cubic") return Interpolation::Cubic;
+  throw Error("interpolation must be 'linear', 'closest' or 'cubic', not '" + s + "'");
+}
+const char* interpolation_name(Interpolation i) {
+  return i == Interpolation::Linear ? "linear" : i == Interpolation::Closest ? "closest" : "cubic";
+}
+FilterSpace parse_filter_space(const std::string& s) {
+  if (s == "linear") return FilterSpace::Linear;
+  if (s == "encoded") return FilterSpace::Encoded;
+  throw Error("filter_space must be 'linear' or 'encoded', not '" + s + "'");
+}
 ColorSpace parse_space(const std::string& s) {
   if (s == "srgb" || s == "sRGB") return ColorSpace::SRGB;
   if (s == "linear") return ColorSpace::Linear;
@@ -98,25 +135,34 @@ py::array_t<T> copy_of(const std::vector<T>& v, std::vector<py::ssize_t> shape) 
   return a;
 }
 
-Image image_from_array(py::array a, const std::string& colorspace, const std::string& wrap) {
+Image image_from_array(py::array a, const std::string& colorspace, py::object wrap,
+                       const std::string& interpolation, const std::string& filter_space) {
   if (a.ndim() != 2 && a.ndim() != 3) throw Error("an image array must have shape (H, W) or (H, W, C)");
   const int h = int(a.shape(0)), w = int(a.shape(1)), c = a.ndim() == 3 ? int(a.shape(2)) : 1;
   const ColorSpace space = parse_space(colorspace);
-  const Wrap wr = parse_wrap(wrap);
+  Wrap wu, wv;
+  parse_wraps(wrap, &wu, &wv);
+  const Interpolation interp = parse_interpolation(interpolation);
+  const FilterSpace fs = parse_filter_space(filter_space);
+  Image im;
   if (a.dtype().is(py::dtype::of<uint8_t>())) {
     auto u = py::array_t<uint8_t, py::array::c_style | py::array::forcecast>::ensure(a);
     py::gil_scoped_release release;
-    return make_image_u8(u.data(), w, h, c, 0, space, wr);
-  }
-  if (a.dtype().is(py::dtype::of<uint16_t>())) {
+    im = make_image_u8(u.data(), w, h, c, 0, space, wu);
+  } else if (a.dtype().is(py::dtype::of<uint16_t>())) {
     auto u = py::array_t<uint16_t, py::array::c_style | py::array::forcecast>::ensure(a);
     py::gil_scoped_release release;
-    return make_image_u16(u.data(), w, h, c, 0, space, wr);
+    im = make_image_u16(u.data(), w, h, c, 0, space, wu);
+  } else {
+    auto f = py::array_t<float, py::array::c_style | py::array::forcecast>::ensure(a);
+    if (!f) throw Error("image arrays must be uint8, uint16 or float");
+    py::gil_scoped_release release;
+    im = make_image(f.data(), w, h, c, 0, space, wu);
   }
-  auto f = py::array_t<float, py::array::c_style | py::array::forcecast>::ensure(a);
-  if (!f) throw Error("image arrays must be uint8, uint16 or float");
+  im.wrap_v = wv;
   py::gil_scoped_release release;
-  return make_image(f.data(), w, h, c, 0, space, wr);
+  set_filtering(im, interp, fs);
+  return im;
 }
 
 }  // namespace
@@ -183,21 +229,40 @@ range, a vertex used twice in a face, zero-area faces unless allow_degenerate=Tr
   py::class_<Image, std::shared_ptr<Image>>(m, "Image", R"doc(
 A source texture, held as linear-light premultiplied RGBA float32, row 0 at the top.
 
-Image(array, colorspace="srgb", wrap="repeat"): array (H,W) or (H,W,C) with C in 1..4, uint8,
-uint16 or float (floats in [0,1] for sRGB). Image.read(path) reads any OpenImageIO format.)doc")
-      .def(py::init(&image_from_array), py::arg("array"), py::arg("colorspace") = "srgb", py::arg("wrap") = "repeat")
-      .def_static("read", [](const std::string& path, py::object colorspace, const std::string& wrap) {
+Image(array, colorspace="srgb", wrap="repeat", interpolation="linear", filter_space="linear"):
+array (H,W) or (H,W,C) with C in 1..4, uint8, uint16 or float (floats in [0,1] for sRGB).
+wrap: "repeat", "mirror", "clamp" (Blender's Extend) or "clip" (transparent black outside), or a
+pair (u, v) of them (glTF samplers wrap S and T apart). interpolation: "linear" (bilinear),
+"closest" (the texel under the point) or "cubic" (cubic B-spline, Cycles' Cubic/Smart).
+filter_space: "linear" (taps interpolate linear light) or "encoded" (an sRGB image's taps
+interpolate its sRGB codes and decode after, as Cycles filters 8-bit sRGB images; linear images
+ignore it). Texel centres are the same either way. Image.read(path) reads any OpenImageIO format.)doc")
+      .def(py::init(&image_from_array), py::arg("array"), py::arg("colorspace") = "srgb",
+           py::arg("wrap") = "repeat", py::arg("interpolation") = "linear", py::arg("filter_space") = "linear")
+      .def_static("read", [](const std::string& path, py::object colorspace, py::object wrap,
+                             const std::string& interpolation, const std::string& filter_space) {
         ColorSpace space;
         const ColorSpace* override_space = nullptr;
         if (!colorspace.is_none()) space = parse_space(colorspace.cast<std::string>()), override_space = &space;
-        const Wrap wr = parse_wrap(wrap);
+        Wrap wu, wv;
+        parse_wraps(wrap, &wu, &wv);
+        const Interpolation interp = parse_interpolation(interpolation);
+        const FilterSpace fs = parse_filter_space(filter_space);
         py::gil_scoped_release release;
-        return read_image(path, override_space, wr);
+        Image im = read_image(path, override_space, wu);
+        im.wrap_v = wv;
+        set_filtering(im, interp, fs);
+        return im;
       }, py::arg("path"), py::arg("colorspace") = py::none(), py::arg("wrap") = "repeat",
+         py::arg("interpolation") = "linear", py::arg("filter_space") = "linear",
          "Reads an image file; colorspace None takes it from the file (8/16-bit: sRGB, float: linear). Raises OSError.")
       .def_readonly("width", &Image::width)
       .def_readonly("height", &Image::height)
-      .def_property_readonly("wrap", [](const Image& im) { return wrap_name(im.wrap); })
+      .def_property_readonly("wrap", &wrap_value, "One name when both axes wrap alike, else (u, v).")
+      .def_property_readonly("interpolation", [](const Image& im) { return interpolation_name(im.interpolation); })
+      .def_property_readonly("filter_space", [](const Image& im) {
+        return im.encoded != nullptr ? "encoded" : "linear";
+      }, "'encoded' only for an sRGB image asked to filter its codes.")
       .def_property_readonly("pixels", [](py::object self) {
         const Image& im = self.cast<const Image&>();
         return array_view<float>(im.texels, {im.height, im.width, 4}, self);
@@ -209,5 +274,5 @@ uint16 or float (floats in [0,1] for sRGB). Image.read(path) reads any OpenImage
         float* o = out.mutable_data();
         for (py::ssize_t k = 0; k < uv.shape(0); ++k) sample_bilinear(im, u[2 * k], u[2 * k + 1], o + 4 * k);
         return out;
-      }, py::arg("uv"), "Bilinear taps at (n,2) UVs (origin bottom-left), honouring the wrap mode.");
+      }, py::arg("uv"), "Taps at (n,2) UVs (origin bottom-left), honouring the wrap modes, interpolation and filter space.");
 }

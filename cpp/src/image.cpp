@@ -22,7 +22,7 @@ Image make(const T* pixels, int width, int height, int channels, size_t row_stri
   Image im;
   im.width = width;
   im.height = height;
-  im.wrap = wrap;
+  im.wrap_u = im.wrap_v = wrap;
   auto storage = std::make_shared<std::vector<float>>(size_t(width) * height * 4);
   im.storage = storage;
   im.texels = storage->data();
@@ -51,10 +51,13 @@ Image make(const T* pixels, int width, int height, int channels, size_t row_stri
 }
 
 // Texel index after wrapping; coordinates arrive as 64-bit integers (UVs far outside [0,1]).
+// Clip returns -1 outside the image (a transparent black texel).
 inline int wrap_index(int64_t i, int n, Wrap wrap) {
   switch (wrap) {
     case Wrap::Clamp:
       return int(std::clamp<int64_t>(i, 0, n - 1));
+    case Wrap::Clip:
+      return (i < 0 || i >= n) ? -1 : int(i);
     case Wrap::Mirror: {
       int64_t m = i % (2 * int64_t(n));
       if (m < 0) m += 2 * int64_t(n);
@@ -68,32 +71,125 @@ inline int wrap_index(int64_t i, int n, Wrap wrap) {
   }
 }
 
+const float kZeroTexel[4] = {0, 0, 0, 0};
+
+inline const float* texel_at(const float* texels, int width, int x, int y) {
+  if (x < 0 || y < 0) return kZeroTexel;
+  return texels + 4 * (size_t(y) * size_t(width) + size_t(x));
+}
+
+// Uniform cubic B-spline weights at fraction t (Cycles' Cubic).
+inline void bspline_weights(float t, float w[4]) {
+  w[0] = (((-1.0f / 6.0f) * t + 0.5f) * t - 0.5f) * t + 1.0f / 6.0f;
+  w[1] = ((0.5f * t - 1.0f) * t) * t + 2.0f / 3.0f;
+  w[2] = ((-0.5f * t + 0.5f) * t + 0.5f) * t + 1.0f / 6.0f;
+  w[3] = (1.0f / 6.0f) * t * t * t;
+}
+
+// Premultiplied sRGB codes back to linear light, premultiplied.
+inline void decode_encoded(float v[4]) {
+  const float a = v[3];
+  if (!(a > 0)) {
+    v[0] = v[1] = v[2] = 0;
+    return;
+  }
+  for (int c = 0; c < 3; ++c) v[c] = srgb_to_linear(std::max(v[c] / a, 0.0f)) * a;
+}
+
 }  // namespace
 
 Image make_image(const float* pixels, int width, int height, int channels, size_t row_stride,
                  ColorSpace space, Wrap wrap) {
   const bool srgb = space == ColorSpace::SRGB;
-  return make(pixels, width, height, channels, row_stride, wrap, [srgb](float v, bool alpha) {
+  Image im = make(pixels, width, height, channels, row_stride, wrap, [srgb](float v, bool alpha) {
     return (srgb && !alpha) ? srgb_to_linear(v) : v;
   });
+  im.space = space;
+  return im;
 }
 
 Image make_image_u8(const uint8_t* pixels, int width, int height, int channels, size_t row_stride,
                     ColorSpace space, Wrap wrap) {
   float lut[256];
   for (int k = 0; k < 256; ++k) lut[k] = space == ColorSpace::SRGB ? srgb_to_linear(k / 255.0f) : k / 255.0f;
-  return make(pixels, width, height, channels, row_stride, wrap, [&lut](uint8_t v, bool alpha) {
+  Image im = make(pixels, width, height, channels, row_stride, wrap, [&lut](uint8_t v, bool alpha) {
     return alpha ? v / 255.0f : lut[v];
   });
+  im.space = space;
+  return im;
 }
 
 Image make_image_u16(const uint16_t* pixels, int width, int height, int channels, size_t row_stride,
                      ColorSpace space, Wrap wrap) {
   const bool srgb = space == ColorSpace::SRGB;
-  return make(pixels, width, height, channels, row_stride, wrap, [srgb](uint16_t v, bool alpha) {
+  Image im = make(pixels, width, height, channels, row_stride, wrap, [srgb](uint16_t v, bool alpha) {
     const float f = v / 65535.0f;
     return (srgb && !alpha) ? srgb_to_linear(f) : f;
   });
+  im.space = space;
+  return im;
+}
+
+void fetch_filtered(const Image& im, int64_t gx, int64_t gy, float fx, float fy, float out[4]) {
+  const int W = im.width, H = im.height;
+  if (im.interpolation == Interpolation::Closest) {
+    // The texel under the point: floor(u * width), texel centres at +0.5.
+    const int x = wrap_index(gx + (fx >= 0.5f), W, im.wrap_u), y = wrap_index(gy + (fy >= 0.5f), H, im.wrap_v);
+    const float* t = texel_at(im.texels, W, x, y);
+    for (int k = 0; k < 4; ++k) out[k] = t[k];
+    return;
+  }
+  const bool encoded = im.filter_space == FilterSpace::Encoded && im.encoded != nullptr;
+  const float* src = encoded ? im.encoded : im.texels;
+  if (im.interpolation == Interpolation::Cubic) {
+    float wx[4], wy[4];
+    bspline_weights(fx, wx);
+    bspline_weights(fy, wy);
+    int xs[4], ys[4];
+    for (int k = 0; k < 4; ++k) xs[k] = wrap_index(gx - 1 + k, W, im.wrap_u), ys[k] = wrap_index(gy - 1 + k, H, im.wrap_v);
+    float acc[4] = {0, 0, 0, 0};
+    for (int j = 0; j < 4; ++j) {
+      float row[4] = {0, 0, 0, 0};
+      for (int i = 0; i < 4; ++i) {
+        const float* t = texel_at(src, W, xs[i], ys[j]);
+        for (int k = 0; k < 4; ++k) row[k] += wx[i] * t[k];
+      }
+      for (int k = 0; k < 4; ++k) acc[k] += wy[j] * row[k];
+    }
+    for (int k = 0; k < 4; ++k) out[k] = acc[k];
+  } else {
+    const int x0 = wrap_index(gx, W, im.wrap_u), x1 = wrap_index(gx + 1, W, im.wrap_u);
+    const int y0 = wrap_index(gy, H, im.wrap_v), y1 = wrap_index(gy + 1, H, im.wrap_v);
+    const float *a = texel_at(src, W, x0, y0), *b = texel_at(src, W, x1, y0);
+    const float *c = texel_at(src, W, x0, y1), *d = texel_at(src, W, x1, y1);
+    for (int k = 0; k < 4; ++k) {
+      const float top = a[k] + fx * (b[k] - a[k]);
+      const float bottom = c[k] + fx * (d[k] - c[k]);
+      out[k] = top + fy * (bottom - top);
+    }
+  }
+  if (encoded) decode_encoded(out);
+}
+
+Image& set_filtering(Image& im, Interpolation interpolation, FilterSpace space) {
+  im.interpolation = interpolation;
+  im.filter_space = space;
+  im.encoded = nullptr;
+  im.encoded_storage.reset();
+  if (space == FilterSpace::Encoded && im.space == ColorSpace::SRGB && im.texels != nullptr) {
+    const size_t n = size_t(im.width) * size_t(im.height);
+    auto enc = std::make_shared<std::vector<float>>(n * 4);
+    for (size_t k = 0; k < n; ++k) {
+      const float* t = im.texels + 4 * k;
+      float* e = &(*enc)[4 * k];
+      const float a = t[3];
+      for (int c = 0; c < 3; ++c) e[c] = a > 0 ? linear_to_srgb(t[c] / a) * a : 0.0f;
+      e[3] = a;
+    }
+    im.encoded_storage = enc;
+    im.encoded = enc->data();
+  }
+  return im;
 }
 
 void sample_bilinear(const Image& im, double u, double v, float out[4]) {
@@ -107,24 +203,7 @@ void sample_bilinear(const Image& im, double u, double v, float out[4]) {
   x = std::clamp(x, -4.0e15, 4.0e15);
   y = std::clamp(y, -4.0e15, 4.0e15);
   const double fx0 = std::floor(x), fy0 = std::floor(y);
-  const float fx = float(x - fx0), fy = float(y - fy0);
-  const int64_t ix = int64_t(fx0), iy = int64_t(fy0);
-  int x0, x1, y0, y1;
-  if (ix >= 0 && ix + 1 < im.width) x0 = int(ix), x1 = int(ix) + 1;  // the common case: no wrap
-  else x0 = wrap_index(ix, im.width, im.wrap), x1 = wrap_index(ix + 1, im.width, im.wrap);
-  if (iy >= 0 && iy + 1 < im.height) y0 = int(iy), y1 = int(iy) + 1;
-  else y0 = wrap_index(iy, im.height, im.wrap), y1 = wrap_index(iy + 1, im.height, im.wrap);
-  const float* t = im.texels;
-  const size_t w = size_t(im.width);
-  const float* a = t + 4 * (size_t(y0) * w + x0);
-  const float* b = t + 4 * (size_t(y0) * w + x1);
-  const float* c = t + 4 * (size_t(y1) * w + x0);
-  const float* d = t + 4 * (size_t(y1) * w + x1);
-  for (int k = 0; k < 4; ++k) {
-    const float top = a[k] + fx * (b[k] - a[k]);
-    const float bottom = c[k] + fx * (d[k] - c[k]);
-    out[k] = top + fy * (bottom - top);
-  }
+  fetch_filtered(im, int64_t(fx0), int64_t(fy0), float(x - fx0), float(y - fy0), out);
 }
 
 int wrap_texel(int64_t i, int n, Wrap wrap) { return wrap_index(i, n, wrap); }

@@ -38,7 +38,9 @@ bool for_each_covered_texel(const Mesh& mesh, size_t f, const Image& image, cons
         if (skip_first_edge && b2 == 0) continue;
         double x, y;
         to_face(b1, b2, &x, &y);
-        visit(wrap_texel(int64_t(px), image.width, image.wrap), wrap_texel(int64_t(py), image.height, image.wrap), x, y);
+        const int tx = wrap_texel(int64_t(px), image.width, image.wrap_u);
+        const int ty = wrap_texel(int64_t(py), image.height, image.wrap_v);
+        if (tx >= 0 && ty >= 0) visit(tx, ty, x, y);  // Clip: no texel outside the image
       }
   };
   if (size == 3) {

@@ -17,6 +17,11 @@ inline float linear_to_srgb(float v) {
 }
 
 // Texel index along an axis of n texels after the wrap mode (defined in image.cpp).
+// Clip gives -1 outside the image (no texel there).
 int wrap_texel(int64_t i, int n, Wrap wrap);
+
+// A tap at texel-space point (gx + fx, gy + fy), texel centres at integers, fx and fy in [0, 1):
+// the image's interpolation, wrap modes and filter space (defined in image.cpp).
+void fetch_filtered(const Image& im, int64_t gx, int64_t gy, float fx, float fy, float out[4]);
 
 }  // namespace meshcolors

@@ -44,11 +44,19 @@ inline void fetch_bilinear(const Image& im, const TexelFrame& frame, float lx, f
   iy -= ly < float(iy);
   const float fx = lx - float(ix), fy = ly - float(iy);
   const int64_t gx = frame.x0 + ix, gy = frame.y0 + iy;
+  if (im.interpolation != Interpolation::Linear || im.encoded != nullptr) {
+    fetch_filtered(im, gx, gy, fx, fy, out);
+    return;
+  }
   int x0, x1, y0, y1;
   if (gx >= 0 && gx + 1 < im.width) x0 = int(gx), x1 = x0 + 1;
-  else x0 = wrap_texel(gx, im.width, im.wrap), x1 = wrap_texel(gx + 1, im.width, im.wrap);
+  else x0 = wrap_texel(gx, im.width, im.wrap_u), x1 = wrap_texel(gx + 1, im.width, im.wrap_u);
   if (gy >= 0 && gy + 1 < im.height) y0 = int(gy), y1 = y0 + 1;
-  else y0 = wrap_texel(gy, im.height, im.wrap), y1 = wrap_texel(gy + 1, im.height, im.wrap);
+  else y0 = wrap_texel(gy, im.height, im.wrap_v), y1 = wrap_texel(gy + 1, im.height, im.wrap_v);
+  if ((x0 | x1 | y0 | y1) < 0) {  // Clip outside the image
+    fetch_filtered(im, gx, gy, fx, fy, out);
+    return;
+  }
   const size_t w = size_t(im.width);
   const float* a = im.texels + 4 * (size_t(y0) * w + x0);
   const float* b = im.texels + 4 * (size_t(y0) * w + x1);

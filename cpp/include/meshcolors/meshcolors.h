@@ -124,16 +124,34 @@ Mesh build_mesh(const MeshInput& input);
 // ---------------------------------------------------------------------------------------------
 // Images: linear-light premultiplied RGBA float, row 0 at the top of the picture.
 
-enum class Wrap { Repeat, Mirror, Clamp };
+// Per axis (glTF samplers set S and T apart). Clip: outside the image is transparent black
+// (Blender's Image Texture "Clip"); Clamp is Blender's "Extend".
+enum class Wrap { Repeat, Mirror, Clamp, Clip };
 enum class ColorSpace { SRGB, Linear };
+// How a tap between texel centres is filtered (Blender's Image Texture interpolation, as Cycles
+// does it): Linear is bilinear, Closest the texel under the point (floor(u * width)), Cubic the
+// uniform cubic B-spline on 4x4 texels (Cycles' "Cubic" and "Smart").
+enum class Interpolation { Linear, Closest, Cubic };
+// The space taps are interpolated in. Linear: linear light (premultiplied), the default.
+// Encoded: the sRGB codes of an sRGB image (alpha-premultiplied codes, decoded after the
+// interpolation), which is what Cycles does with 8-bit sRGB images; float images are filtered in
+// linear light there. Texel centres are the same either way; only in-between taps differ.
+enum class FilterSpace { Linear, Encoded };
 
 // Copies share the texel storage.
 struct Image {
   int width = 0;
   int height = 0;
-  Wrap wrap = Wrap::Repeat;
+  Wrap wrap_u = Wrap::Repeat;  // along u (columns)
+  Wrap wrap_v = Wrap::Repeat;  // along v (rows)
+  Interpolation interpolation = Interpolation::Linear;
+  FilterSpace filter_space = FilterSpace::Linear;  // set through set_filtering()
+  ColorSpace space = ColorSpace::Linear;           // of the source values (set by make_image*)
   const float* texels = nullptr;      // width * height * 4, owned by `storage`
   std::shared_ptr<const std::vector<float>> storage;
+  // FilterSpace::Encoded: the sRGB-encoded, premultiplied texels taps interpolate (else null).
+  const float* encoded = nullptr;
+  std::shared_ptr<const std::vector<float>> encoded_storage;
   float min_value[4] = {0, 0, 0, 0};  // per channel, over all texels (the fit's clamp range)
   float max_value[4] = {1, 1, 1, 1};
 };
@@ -156,7 +174,12 @@ Image make_image_u16(const uint16_t* pixels, int width, int height, int channels
 // Throws IOError when the file is missing or unreadable.
 Image read_image(const std::string& path, const ColorSpace* space_override, Wrap wrap);
 
-// Bilinear tap at UV (origin bottom-left), honouring the image's wrap mode. Writes 4 floats.
+// Sets how taps filter the image: the interpolation and (for FilterSpace::Encoded, which needs
+// an sRGB image: Linear images ignore it) the encoded copy of the texels. Returns the image.
+Image& set_filtering(Image& image, Interpolation interpolation, FilterSpace space);
+
+// Tap at UV (origin bottom-left), honouring the image's wrap modes, interpolation and filter
+// space. Writes 4 floats (linear light, premultiplied).
 void sample_bilinear(const Image& image, double u, double v, float out[4]);
 
 // ---------------------------------------------------------------------------------------------
