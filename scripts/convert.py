@@ -33,6 +33,10 @@ def _args():
                     help="an int r | density | rmse:X (error target, 8-bit sRGB scale); default: the core's (density)")
     ap.add_argument("--max-r", type=int, help="cap on r for density and rmse:X; default: the core's")
     ap.add_argument("--threads", type=int, help="0: all cores (default)")
+    ap.add_argument("--no-triangulate", action="store_true",
+                    help="skip objects with n-gons instead of triangulating them (quads stay quads either way)")
+    ap.add_argument("--evaluated", action="store_true",
+                    help="convert the evaluated mesh: apply the modifier stack (Subdivision, Mirror, Array, ...) first")
     ap.add_argument("--texture", help="image for meshes that have UVs but no textured material (.obj without .mtl)")
     ap.add_argument("--size", type=int, default=160, help="render size in pixels")
     ap.add_argument("--samples", type=int, default=16, help="Cycles samples per pixel")
@@ -165,6 +169,8 @@ def main():
     import_seconds = time.perf_counter() - t0
     given = dict(method=a.method, resolution=a.resolution, max_r=a.max_r, threads=a.threads)
     opts = {k: v for k, v in given.items() if v is not None}
+    opts["triangulate_ngons"] = not a.no_triangulate
+    opts["evaluated_mesh"] = bool(a.evaluated)
     summary = {"input": a.input or "built-in demo", "outdir": os.path.abspath(a.outdir),
                "blender": bpy.app.version_string, "import_seconds": import_seconds, "options": opts,
                "objects": {}, "skipped": [], "renders": None}
@@ -209,9 +215,12 @@ def main():
         json.dump(summary, fh, indent=1, default=lambda x: None if isinstance(x, float) and not math.isfinite(x) else str(x))
     print("\n== Mesh Colors: %d converted, %d skipped, %.1f s" % (len(converted), len(summary["skipped"]), summary["seconds"]))
     for n, f in summary["objects"].items():
-        print("  %-24s samples %9d  %.3f s  texture PSNR %s dB  texel eff %s" % (
+        print("  %-24s samples %9d  %.3f s  texture PSNR %s dB  texel eff %s  zero-area faces %d" % (
             n, f.get("samples", 0), f.get("total_seconds", 0), "%.2f" % f["error_psnr"] if "error_psnr" in f else "-",
-            "%.1f%%" % (100 * f["mct_texel_efficiency"]) if "mct_texel_efficiency" in f else "-"))
+            "%.1f%%" % (100 * f["mct_texel_efficiency"]) if "mct_texel_efficiency" in f else "-",
+            f.get("degenerate_faces", 0)))
+        for c in f.get("changes", []):
+            print("  %-24s %s" % ("", c))
     if summary["renders"]:
         print("  render PSNR (original vs converted, Cycles %d spp): %s dB" % (
             a.samples, ", ".join("%.2f" % p for p in summary["renders"]["psnr"])))

@@ -24,6 +24,7 @@ class Job:
         self.stage = ""
         self.fraction = 0.0
         self.cancel = False
+        self.changes = []         # what preparing changed on the object (n-gons, modifiers)
 
 
 def settings_from(props=None, **options):
@@ -34,17 +35,83 @@ def settings_from(props=None, **options):
     return pipeline.default_settings(**options)
 
 
+def _single_user_mesh(obj):
+    """The object's own mesh (a copy when other objects share it), so preparing it changes
+    nothing else; returns a note for the report or None."""
+    me = obj.data
+    if me.users > 1:
+        obj.data = me.copy()
+        return "its mesh %r was shared with other objects: it now has its own copy %r" % (me.name, obj.data.name)
+    return None
+
+
+def apply_modifiers(obj):
+    """Apply the modifier stack (as the viewport evaluates it) into the object's mesh and remove
+    the applied modifiers; returns the note for the report, or None when there was nothing."""
+    import bpy
+    active = [m for m in obj.modifiers if m.show_viewport]
+    if not active:
+        return None
+    dg = bpy.context.evaluated_depsgraph_get()
+    ev = obj.evaluated_get(dg)
+    new = bpy.data.meshes.new_from_object(ev, preserve_all_data_layers=True, depsgraph=dg)
+    old = obj.data
+    new.name = old.name + " (evaluated)"
+    obj.data = new
+    names = [m.name for m in active]
+    for m in active:
+        obj.modifiers.remove(m)
+    if old.users == 0:
+        bpy.data.meshes.remove(old)
+    return "applied modifier(s) %s into the mesh (convert the evaluated mesh)" % ", ".join(names)
+
+
+def triangulate_ngons(obj):
+    """Triangulate the faces with more than 4 sides (quads and triangles stay) with Blender's own
+    polygon fill in the face plane (bmesh BEAUTY: ear clipping, then edge flips that never make
+    a zero-area triangle where another choice exists); returns the count."""
+    import bmesh
+    me = obj.data
+    bm = bmesh.new()
+    try:
+        bm.from_mesh(me)
+        faces = [f for f in bm.faces if len(f.verts) > 4]
+        if faces:
+            bmesh.ops.triangulate(bm, faces=faces, quad_method='BEAUTY', ngon_method='BEAUTY')
+            bm.to_mesh(me)
+            me.update()
+        return len(faces)
+    finally:
+        bm.free()
+
+
 def prepare(obj, settings, force=False):
     job = Job(obj, settings)
     if obj.mode == 'EDIT':
         job.status, job.message = "skipped", "%s: in Edit Mode (switch to Object Mode first)" % obj.name
         return job
+    job.changes = []  # what preparing changed on the object (reported; part of the undo step)
     try:
-        job.ex = extract.extract(obj)
+        # First without changing anything, so an object skipped for another reason stays as it was.
+        job.ex = extract.extract(obj, allow_ngons=True)
+        modify = settings.evaluated_mesh and any(m.show_viewport for m in obj.modifiers)
+        if job.ex.ngons and not settings.triangulate_ngons:
+            extract.extract(obj)  # raises the n-gon Skip
+        if modify or (job.ex.ngons and settings.triangulate_ngons):
+            note = _single_user_mesh(obj)
+            if note:
+                job.changes.append(note)
+            if modify:
+                job.changes.append(apply_modifiers(obj))
+            if settings.triangulate_ngons:
+                n = triangulate_ngons(obj)
+                if n:
+                    job.changes.append("triangulated %d n-gon(s) (faces with more than 4 sides; quads kept)" % n)
+            job.ex = extract.extract(obj)
     except extract.Skip as exc:
         job.status, job.message = "skipped", "%s: %s" % (obj.name, exc)
         return job
-    job.warnings = list(job.ex.warnings)
+    job.warnings = ["%s: %s" % (obj.name, c) for c in job.changes] + list(job.ex.warnings)
     job.digest = pipeline.content_hash(job.ex.mesh_data, job.ex.images, settings)
     if not force and store.is_current(obj, job.digest):
         job.status = "unchanged"
@@ -90,6 +157,7 @@ def finish(job, obj):
         return None
     figures["store_seconds"] = time.perf_counter() - t
     figures["warnings"] = job.warnings
+    figures["changes"] = list(job.changes)
     job.result = None
     job.status = "done"
     job.message = "%s: %d samples in %.2f s%s" % (
@@ -103,7 +171,9 @@ def convert_object(obj, force=False, **options):
 
     status: done | unchanged | skipped | failed | cancelled. Options are the fields of
     meshcolors.SampleOptions and meshcolors.TextureOptions (method, resolution as an int r,
-    "density" or "rmse:X", max_r, max_size, threads, ...) plus measure_error and half_float;
+    "density" or "rmse:X", max_r, max_size, threads, ...) plus measure_error, half_float,
+    triangulate_ngons (default True: n-gons are triangulated in the object's mesh, else the
+    object is skipped) and evaluated_mesh (default False: True applies the modifier stack first);
     what is not given takes the core's defaults (not the scene panel's).
     Raises mesh_colors.core.CoreUnavailable when the compiled package cannot be imported and
     ValueError on an unknown or bad option.
@@ -118,6 +188,7 @@ def convert_object(obj, force=False, **options):
     out["status"] = job.status
     out["message"] = job.message
     out["warnings"] = job.warnings
+    out["changes"] = list(job.changes)
     return out
 
 

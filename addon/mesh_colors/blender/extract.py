@@ -86,29 +86,187 @@ def find_base_color_image(mat):
     return bsdf, None
 
 
+def _source(socket):
+    """(node, output socket) feeding an input socket, through reroutes and muted nodes (their
+    internal pass-through links), or (None, None)."""
+    if socket is None or not socket.is_linked:
+        return None, None
+    link = socket.links[0]
+    if getattr(link, "is_muted", False) or not getattr(link, "is_valid", True):
+        return None, None
+    node, out = link.from_node, link.from_socket
+    for _ in range(256):  # bounded: a node tree has no cycles, but stay safe
+        if node.type == 'REROUTE':
+            nxt = node.inputs[0]
+        elif getattr(node, "mute", False):
+            nxt = next((l.from_socket for l in node.internal_links if l.to_socket == out), None)
+        else:
+            return node, out
+        if nxt is None:
+            return None, None
+        if not nxt.is_linked:
+            return None, None
+        link = nxt.links[0]
+        if getattr(link, "is_muted", False):
+            return None, None
+        node, out = link.from_node, link.from_socket
+    return None, None
+
+
+def _animated(node, inputs):
+    """Name of the first of `inputs` (sockets of node) that is driven or keyframed, else None."""
+    tree = node.id_data
+    ad = getattr(tree, "animation_data", None)
+    if ad is None:
+        return None
+    curves = list(ad.drivers) + (list(ad.action.fcurves) if ad.action is not None else [])
+    for sock in inputs:
+        path = sock.path_from_id()
+        if any(fc.data_path.startswith(path) for fc in curves):
+            return sock.name
+    return None
+
+
+def _constant_inputs(node, socks, what):
+    for sock in socks:
+        if sock.is_linked:
+            raise Skip("%s reads %s node %r whose %r input is fed by another node (only constant "
+                       "values are supported)" % (what, node.bl_idname, node.name, sock.name))
+    driven = _animated(node, socks)
+    if driven is not None:
+        raise Skip("%s reads %s node %r whose %r input is driven or animated (only constant values "
+                   "are supported)" % (what, node.bl_idname, node.name, driven))
+
+
+def mapping_matrix(node, what):
+    """4x4 affine matrix of a Mapping node acting on (u, v, 0, 1) (Cycles' svm_mapping)."""
+    from mathutils import Euler, Matrix
+    _constant_inputs(node, [node.inputs[n] for n in ("Location", "Rotation", "Scale") if n in node.inputs], what)
+    kind = node.vector_type
+    loc = np.array(node.inputs["Location"].default_value[:], np.float64) if "Location" in node.inputs else np.zeros(3)
+    rot = np.array(Euler(node.inputs["Rotation"].default_value[:], 'XYZ').to_matrix(), np.float64)
+    scale = np.array(node.inputs["Scale"].default_value[:], np.float64)
+    m = np.eye(4)
+    if kind == 'POINT':      # R (S p) + L
+        m[:3, :3] = rot @ np.diag(scale)
+        m[:3, 3] = loc
+    elif kind == 'VECTOR':   # R (S p)
+        m[:3, :3] = rot @ np.diag(scale)
+    elif kind == 'TEXTURE':  # R^T (p - L) / S, safe_divide: 0 where S is 0
+        inv = np.array([1.0 / x if x != 0 else 0.0 for x in scale])
+        m[:3, :3] = np.diag(inv) @ rot.T
+        m[:3, 3] = -(np.diag(inv) @ rot.T @ loc)
+    else:
+        raise Skip("%s reads Mapping node %r of type %s (normalised: not an affine map of the UVs; "
+                   "Point, Texture and Vector are supported)" % (what, node.name, kind))
+    return m
+
+
+def _axis_wrap(socket, axis, what):
+    """(separate_node, wrap or None) of one input of the glTF importer's Combine XYZ: a Math Wrap
+    (0..1: repeat), Ping-Pong (scale 1: mirror) or Clamp (0..1: clamp) node, or nothing (the
+    image's extension), fed by the matching output of a Separate XYZ."""
+    node, out = _source(socket)
+    mode = None
+    if node is not None and node.type == 'MATH':
+        op = node.operation
+        _constant_inputs(node, list(node.inputs[1:3]), what)
+        if op == 'WRAP' and sorted([node.inputs[1].default_value, node.inputs[2].default_value]) == [0.0, 1.0]:
+            mode = "repeat"
+        elif op == 'PINGPONG' and node.inputs[1].default_value == 1.0:
+            mode = "mirror"
+        else:
+            raise Skip("%s reads Math node %r (%s) on its %s coordinate (only Wrap 0..1 and Ping-Pong 1, "
+                       "the glTF importer's wrap emulation, are supported)" % (what, node.name, op, "UV"[axis]))
+        if node.use_clamp:
+            raise Skip("%s reads Math node %r with Clamp on (not a wrap mode)" % (what, node.name))
+        node, out = _source(node.inputs[0])
+    elif node is not None and node.type == 'CLAMP':
+        _constant_inputs(node, [node.inputs["Min"], node.inputs["Max"]], what)
+        if node.inputs["Min"].default_value != 0.0 or node.inputs["Max"].default_value != 1.0:
+            raise Skip("%s reads Clamp node %r with a range other than 0..1" % (what, node.name))
+        mode = "clamp"
+        node, out = _source(node.inputs["Value"])
+    if node is None or node.type != 'SEPXYZ' or out.name != "XYZ"[axis]:
+        raise Skip("%s reads a Combine XYZ whose %s input is not the %s output of a Separate XYZ "
+                   "(%s)" % (what, "XY"[axis], "XY"[axis], "nothing" if node is None else "node %r" % node.name))
+    return node, mode
+
+
+class UVChain:
+    """What an Image Texture's Vector input does to the UVs: the UV map, an affine matrix (or
+    None) and the per-axis wrap emulated by nodes (None: the image's extension)."""
+    def __init__(self, uv_map, matrix=None, wrap=(None, None)):
+        self.uv_map, self.matrix, self.wrap = uv_map, matrix, tuple(wrap)
+
+    def key(self):
+        m = None if self.matrix is None else tuple(round(float(x), 9) for x in self.matrix.ravel())
+        return (self.uv_map, m, self.wrap)
+
+
+def image_uv_chain(mesh, node):
+    """UVChain of an Image Texture node, or raise Skip naming the node that is not understood.
+    Understood: UV Map and Texture Coordinate (UV output) nodes, Mapping nodes (Point, Texture,
+    Vector; constant inputs), and the glTF importer's wrap emulation (Separate XYZ -> Math
+    Wrap / Ping-Pong or nothing -> Combine XYZ) after the mappings."""
+    what = "image node %r" % node.name
+    matrix = np.eye(4)
+    after = False   # a Mapping between the wrap emulation and the image
+    wrap = [None, None]
+    emulated = False
+    src, out = _source(node.inputs.get("Vector"))
+    for _ in range(64):
+        if src is None:
+            uv = image_uv_map_default(mesh)
+            break
+        if src.type == 'UVMAP':
+            uv = src.uv_map or image_uv_map_default(mesh)
+            if src.uv_map and src.uv_map not in mesh.uv_layers:
+                raise Skip("UV map %r used by image node %r does not exist" % (src.uv_map, node.name))
+            break
+        if src.type == 'TEX_COORD':
+            if out.name != "UV":
+                raise Skip("%s reads the %r output of Texture Coordinate node %r (procedural "
+                           "coordinates; only UV is supported)" % (what, out.name, src.name))
+            uv = image_uv_map_default(mesh)
+            break
+        if src.type == 'MAPPING':
+            matrix = matrix @ mapping_matrix(src, what)
+            after = True
+            src, out = _source(src.inputs["Vector"])
+            continue
+        if src.type == 'COMBXYZ' and not emulated:
+            seps = [_axis_wrap(src.inputs[a], a, what) for a in (0, 1)]
+            if seps[0][0] != seps[1][0]:
+                raise Skip("%s reads a Combine XYZ %r fed by two different Separate XYZ nodes" % (what, src.name))
+            wrap = [seps[0][1], seps[1][1]]
+            if after and any(w is not None for w in wrap):
+                raise Skip("%s: Mapping node between the wrap emulation (Combine XYZ %r) and the image "
+                           "(the wrap would not act on the final UVs)" % (what, src.name))
+            emulated = True
+            src, out = _source(seps[0][0].inputs[0])
+            continue
+        raise Skip("%s reads coordinates from %s node %r (supported: UV Map, Mapping, and the glTF "
+                   "wrap emulation Separate XYZ -> Math Wrap/Ping-Pong -> Combine XYZ)"
+                   % (what, src.bl_idname, src.name))
+    else:
+        raise Skip("%s: coordinate chain too long" % what)
+    ident = np.allclose(matrix, np.eye(4), rtol=0, atol=0)
+    return UVChain(uv, None if ident else matrix, wrap)
+
+
 def image_uv_map(mesh, node):
     """Name of the UV map an Image Texture node reads, or raise Skip for unsupported mappings."""
-    vec = node.inputs.get("Vector")
-    src = _linked_from(vec) if vec is not None else None
-    while src is not None and src.type == 'REROUTE':
-        src = _linked_from(src.inputs[0])
-    if src is None:
-        for uv in mesh.uv_layers:
-            if uv.active_render and uv.name != UV_NAME:
-                return uv.name
-        others = [uv.name for uv in mesh.uv_layers if uv.name != UV_NAME]
-        return others[0] if others else None
-    if src.type == 'UVMAP':
-        name = src.uv_map
-        if not name:
-            return image_uv_map_default(mesh)
-        if name not in mesh.uv_layers:
-            raise Skip("UV map %r used by image node %r does not exist" % (name, node.name))
-        return name
-    if src.type == 'TEX_COORD':
-        return image_uv_map_default(mesh)
-    raise Skip("image node %r reads coordinates from a %s node (only UV maps are supported)"
-               % (node.name, src.bl_idname))
+    return image_uv_chain(mesh, node).uv_map
+
+
+def apply_matrix(uvs, matrix):
+    """Corner UVs (C,2) through a 4x4 affine matrix acting on (u, v, 0, 1); exact, since an
+    affine map commutes with the linear interpolation of UVs inside a face."""
+    m = np.asarray(matrix, np.float64)
+    u = uvs.astype(np.float64)
+    out = u @ m[:2, :2].T + m[:2, 3]
+    return out.astype(np.float32)
 
 
 def image_uv_map_default(mesh):
@@ -153,10 +311,12 @@ def _colorspace(img):
     return "srgb"
 
 
-WRAP = {"REPEAT": "repeat", "EXTEND": "clamp", "CLIP": "clamp", "MIRROR": "mirror"}
+WRAP = {"REPEAT": "repeat", "EXTEND": "clamp", "CLIP": "clip", "MIRROR": "mirror"}
+# Cycles: Smart is Cubic (kernel image lookup); Closest for pixel art.
+INTERPOLATION = {"Linear": "linear", "Closest": "closest", "Cubic": "cubic", "Smart": "cubic"}
 
 
-def read_image(img, node=None, use_alpha=False):
+def read_image(img, node=None, use_alpha=False, wrap=None, interpolation=None):
     """ImageData from a bpy image (pixels via foreach_get, flipped so row 0 is the top)."""
     if img.source not in ('FILE', 'GENERATED'):
         raise Skip("image %r is a %s (only single images are supported)" % (img.name, img.source))
@@ -174,8 +334,14 @@ def read_image(img, node=None, use_alpha=False):
     if not img.is_float:
         a = np.round(np.clip(a, 0.0, 1.0) * 255.0).astype(np.uint8)
     a = np.ascontiguousarray(a)
-    wrap = WRAP.get(node.extension, "repeat") if node is not None else "repeat"
-    return ImageData(name=img.name, array=a, colorspace=cs, wrap=wrap)
+    if wrap is None:
+        wrap = WRAP.get(node.extension, "repeat") if node is not None else "repeat"
+    if interpolation is None:
+        interpolation = INTERPOLATION.get(getattr(node, "interpolation", "Linear"), "linear")
+    # Cycles filters 8-bit sRGB images in their codes and float images in linear light.
+    filter_space = "encoded" if (not img.is_float and cs == "srgb") else "linear"
+    return ImageData(name=img.name, array=a, colorspace=cs, wrap=wrap, interpolation=interpolation,
+                     filter_space=filter_space)
 
 
 def constant_image(name, rgba):
@@ -207,10 +373,18 @@ class Extracted:
         self.slot_nodes = []       # per slot: image node name converted (or None)
         self.materials = []        # per slot: source material
         self.uv_maps = []          # per slot: UV map name
+        self.uv_matrices = []      # per slot: 4x4 affine matrix of Mapping nodes (or None)
         self.warnings = []
+        self.ngons = 0             # faces with more than 4 sides
 
 
-def extract(obj):
+def count_ngons(me):
+    sizes = np.empty(len(me.polygons), np.int32)
+    me.polygons.foreach_get("loop_total", sizes)
+    return int(np.count_nonzero(sizes > 4))
+
+
+def extract(obj, allow_ngons=False):
     """Extracted data of a mesh object, or raise Skip with the reason."""
     if obj.type != 'MESH':
         raise Skip("not a mesh")
@@ -233,6 +407,7 @@ def extract(obj):
         if node is None:
             ex.slot_nodes.append(None)
             ex.uv_maps.append(image_uv_map_default(me))
+            ex.uv_matrices.append(None)
             if bsdf is not None:
                 col = bsdf.inputs["Base Color"].default_value[:]
             elif mat is not None:
@@ -242,9 +417,15 @@ def extract(obj):
             slot_image.append(("const", tuple(round(c, 6) for c in col)))
             continue
         ex.slot_nodes.append(node.name)
-        ex.uv_maps.append(image_uv_map(me, node))
+        chain = image_uv_chain(me, node)
+        ex.uv_maps.append(chain.uv_map)
+        ex.uv_matrices.append(chain.matrix)
         alpha_used = bsdf.inputs.get("Alpha") is not None and bsdf.inputs["Alpha"].is_linked
-        slot_image.append(("img", node.image.name, node.extension, alpha_used))
+        ext = WRAP.get(node.extension, "repeat")
+        wrap = tuple(w if w is not None else ext for w in chain.wrap)
+        wrap = wrap[0] if wrap[0] == wrap[1] else wrap
+        interp = INTERPOLATION.get(node.interpolation, "linear")
+        slot_image.append(("img", node.image.name, wrap, alpha_used, interp))
     if all(n is None for n in ex.slot_nodes):
         raise Skip("no material has an image texture feeding Principled BSDF Base Color")
     for key in slot_image:
@@ -256,11 +437,8 @@ def extract(obj):
         else:
             import bpy
             img = bpy.data.images[key[1]]
-
-            class _N:
-                extension = key[2]
             image_index[key] = len(ex.images)
-            ex.images.append(read_image(img, _N, use_alpha=key[3]))
+            ex.images.append(read_image(img, None, use_alpha=key[3], wrap=key[2], interpolation=key[4]))
     slot_to_image = np.array([image_index[k] for k in slot_image], np.int32)
 
     pos, sizes, cv = mesh_arrays(me)
@@ -277,11 +455,15 @@ def extract(obj):
         if name not in cache:
             cache[name] = uv_array(me, name)
         sel = corner_slot == k
-        uvs[sel] = cache[name][sel]
+        if ex.uv_matrices[k] is not None:
+            uvs[sel] = apply_matrix(cache[name][sel], ex.uv_matrices[k])
+        else:
+            uvs[sel] = cache[name][sel]
     ngons = int(np.count_nonzero(sizes > 4))
-    if ngons:
-        raise Skip("%d n-gon(s) (faces with more than 4 sides): triangulate them first "
-                   "(Face > Triangulate Faces)" % ngons)
+    ex.ngons = ngons
+    if ngons and not allow_ngons:
+        raise Skip("%d n-gon(s) (faces with more than 4 sides) and n-gon triangulation is off: "
+                   "turn on \"Triangulate n-gons\" or triangulate them first (Face > Triangulate Faces)" % ngons)
     if obj.modifiers:
         kinds = sorted({m.type for m in obj.modifiers if m.show_render or m.show_viewport})
         topo = [k for k in kinds if k not in ("ARMATURE", "HOOK", "DISPLACE", "SMOOTH", "CORRECTIVE_SMOOTH",

@@ -84,6 +84,17 @@ class MESH_COLORS_OT_convert(bpy.types.Operator):
                                                        ('FIXED', "r (fixed)", ""), ('RMSE', "rmse:X (error target)", "")],
                              default='SCENE')
     fixed_r: IntProperty(name="r", default=-1, min=-1, max=10, description="-1: scene setting")
+    ngons: EnumProperty(name="N-gons", default='SCENE',
+                        items=[('SCENE', "Scene settings", ""),
+                               ('TRIANGULATE', "Triangulate", "Triangulate faces with more than 4 sides in "
+                                "the object's mesh (quads stay quads), in the same undo step"),
+                               ('SKIP', "Skip object", "Skip objects that have n-gons")])
+    modifiers: EnumProperty(name="Modifiers", default='SCENE',
+                            items=[('SCENE', "Scene settings", ""),
+                                   ('EVALUATED', "Evaluated mesh", "Apply the modifier stack into the "
+                                    "object's mesh first, in the same undo step"),
+                                   ('BASE', "Base mesh", "Convert the base mesh (topology-changing "
+                                    "modifiers then break the result: a warning says so)")])
     force: BoolProperty(name="Force", default=False)
 
     @classmethod
@@ -99,6 +110,10 @@ class MESH_COLORS_OT_convert(bpy.types.Operator):
         if self.fixed_r >= 0:
             kind, opts["fixed_r"] = 'FIXED', self.fixed_r
         opts["resolution"] = int(opts.get("fixed_r", s.fixed_r)) if kind == 'FIXED' else s.resolution_value(kind)
+        if self.ngons != 'SCENE':
+            opts["triangulate_ngons"] = self.ngons == 'TRIANGULATE'
+        if self.modifiers != 'SCENE':
+            opts["evaluated_mesh"] = self.modifiers == 'EVALUATED'
         return convert.settings_from(s, **opts)
 
     def _prepare(self, context):
@@ -126,7 +141,10 @@ class MESH_COLORS_OT_convert(bpy.types.Operator):
     def _end(self, context, jobs, figs, seconds):
         done, skipped, unchanged, warnings = _summarise(context, jobs, figs, seconds)
         _report(self, done, skipped, unchanged, warnings, jobs)
-        return {'FINISHED'} if done else {'CANCELLED'}
+        # An object whose mesh was prepared (n-gons triangulated, modifiers applied) changed even
+        # when its conversion then failed: FINISHED, so that change is an undo step of its own.
+        changed = any(getattr(j, "changes", None) for j in jobs)
+        return {'FINISHED'} if done or changed else {'CANCELLED'}
 
     # --- interactive: the core on a worker thread, progress + Esc from a timer -----------------
     def invoke(self, context, event):

@@ -56,6 +56,9 @@ class MESH_COLORS_PT_panel(bpy.types.Panel):
         row = layout.row(align=True)
         row.prop(s, "measure_error")
         row.prop(s, "half_float")
+        row = layout.row()
+        row.prop(s, "triangulate_ngons")
+        row.prop(s, "evaluated_mesh")
         layout.prop(s, "force")
         from .operators import is_converting
         if is_converting():

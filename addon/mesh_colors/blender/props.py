@@ -50,6 +50,13 @@ class MeshColorsSettings(bpy.types.PropertyGroup):
                                 description="Compute the texture-space error (RMSE/PSNR) after sampling")
     half_float: BoolProperty(name="Half float", default=False,
                              description="Store the texture as half float (smaller; extra texels rounded)")
+    triangulate_ngons: BoolProperty(name="Triangulate n-gons", default=True,
+                                    description="Triangulate faces with more than 4 sides in the converted "
+                                    "object's mesh (quads stay quads; same undo step); off: skip such objects")
+    evaluated_mesh: BoolProperty(name="Evaluated mesh", default=False,
+                                 description="Apply the modifier stack (Subdivision, Mirror, Array, ...) into "
+                                 "the object's mesh first, as the viewport shows it (same undo step); off: the "
+                                 "base mesh is converted")
     force: BoolProperty(name="Force", default=False, description="Convert even when nothing changed")
     preview_mode: EnumProperty(
         name="Preview", default='BILINEAR', update=_redraw,
@@ -77,4 +84,5 @@ class MeshColorsSettings(bpy.types.PropertyGroup):
         add-on's own flags)."""
         return {"method": self.method.lower(), "resolution": self.resolution_value(), "max_r": int(self.max_r),
                 "threads": int(self.threads), "measure_error": bool(self.measure_error),
-                "half_float": bool(self.half_float)}
+                "half_float": bool(self.half_float), "triangulate_ngons": bool(self.triangulate_ngons),
+                "evaluated_mesh": bool(self.evaluated_mesh)}

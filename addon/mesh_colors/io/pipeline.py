@@ -11,7 +11,7 @@ import numpy as np
 
 from ..core import require
 
-PIPELINE_VERSION = 2
+PIPELINE_VERSION = 3
 
 
 @dataclass
@@ -19,7 +19,7 @@ class MeshData:
     """A mesh as the core takes it (the arrays come from foreach_get)."""
     name: str
     positions: np.ndarray        # (V,3) float32
-    face_sizes: np.ndarray       # (F,) int32, 3 or 4 (n-gons are refused before this)
+    face_sizes: np.ndarray       # (F,) int32, 3 or 4 (n-gons are triangulated or refused before this)
     corner_vertices: np.ndarray  # (C,) int32
     corner_uvs: np.ndarray       # (C,2) float32
     face_image: np.ndarray       # (F,) int32
@@ -30,7 +30,9 @@ class ImageData:
     name: str
     array: np.ndarray            # HxWxC, row 0 = top; uint8 or float32
     colorspace: str = "srgb"
-    wrap: str = "repeat"
+    wrap: object = "repeat"      # a name, or (u, v) names: repeat | mirror | clamp | clip
+    interpolation: str = "linear"  # linear | closest | cubic (the Image Texture's, as Cycles filters)
+    filter_space: str = "linear"   # encoded: taps interpolate sRGB codes (Cycles, 8-bit sRGB images)
 
 
 @dataclass
@@ -40,21 +42,28 @@ class Settings:
     texture: object              # meshcolors.TextureOptions
     measure_error: bool = True   # texture-space error after sampling (figures)
     half_float: bool = False     # the level-0 image in the .blend as half instead of float
+    # Blender-side preparation of the converted object (blender/convert.py, one undo step):
+    triangulate_ngons: bool = True   # triangulate faces with more than 4 sides (quads stay); else skip
+    evaluated_mesh: bool = False     # apply the modifier stack into the object's mesh first
 
     def key(self):
         """What the result depends on (threads does not: results are deterministic)."""
         return "%r|%r|%d|%d" % (self.sample.replace(threads=0), self.texture.replace(threads=0),
                                 self.measure_error, self.half_float)
 
+    # the add-on's own flags (not core options), each True or False
+    FLAGS = ("measure_error", "half_float", "triangulate_ngons", "evaluated_mesh")
+
 
 def default_settings(**overrides):
     """Settings from the core's defaults, the add-on's choice for textures in the .blend
     (float images: no 8-bit adjustment, see TextureOptions.adjust_8bit), and `overrides`:
-    names of SampleOptions or TextureOptions fields, measure_error, half_float."""
+    names of SampleOptions or TextureOptions fields, measure_error, half_float, triangulate_ngons,
+    evaluated_mesh."""
     mc = require()
     s = Settings(mc.SampleOptions(), mc.TextureOptions(adjust_8bit=False))
     for k, v in overrides.items():
-        if k in ("measure_error", "half_float"):
+        if k in Settings.FLAGS:
             if not isinstance(v, (bool, np.bool_)):
                 raise ValueError("%s must be True or False, not %r" % (k, v))
             setattr(s, k, bool(v))
@@ -63,8 +72,8 @@ def default_settings(**overrides):
         elif k in mc.TextureOptions.fields:
             s.texture = s.texture.replace(**{k: v})
         else:
-            raise ValueError("unknown option %r (known: %s, measure_error, half_float)"
-                             % (k, ", ".join(mc.SampleOptions.fields + mc.TextureOptions.fields)))
+            raise ValueError("unknown option %r (known: %s, %s)"
+                             % (k, ", ".join(mc.SampleOptions.fields + mc.TextureOptions.fields), ", ".join(Settings.FLAGS)))
     return s
 
 
@@ -79,7 +88,7 @@ def content_hash(mesh_data, images, settings):
         h.update(a.tobytes())
     for im in images:
         a = np.ascontiguousarray(im.array)
-        h.update(str((a.dtype.str, a.shape, im.colorspace, im.wrap)).encode())
+        h.update(str((a.dtype.str, a.shape, im.colorspace, im.wrap, im.interpolation, im.filter_space)).encode())
         h.update(a.tobytes())
     return h.hexdigest()
 
@@ -120,15 +129,19 @@ def convert(mesh_data, images, settings, progress=None):
     mc = require()
     if progress is not None and progress(0.0, "reading") is False:
         raise mc.Cancelled("cancelled before reading")
-    mesh = core_mesh(mc, mesh_data)
+    # Zero-area faces (in 3D or UV) are kept: their samples come from their neighbours; counted.
+    mesh = core_mesh(mc, mesh_data, allow_degenerate=True)
     if mesh.face_count != len(mesh_data.face_sizes):
         raise ValueError("the core split faces of this mesh (n-gons): triangulate them first")
-    imgs = [mc.Image(im.array, colorspace=im.colorspace, wrap=im.wrap) for im in images]
+    if mesh.degenerate_faces >= mesh.face_count:
+        raise ValueError("no face has area (all %d faces are zero-area in 3D or in UV)" % mesh.face_count)
+    imgs = [mc.Image(im.array, colorspace=im.colorspace, wrap=im.wrap, interpolation=im.interpolation,
+                     filter_space=im.filter_space) for im in images]
     conv = mc.convert(mesh, imgs, settings.sample, settings.texture, measure=settings.measure_error,
                       progress=progress)
     mct = conv.texture
     figures = {"object": mesh_data.name, "method": settings.sample.method,
-               "resolution": str(settings.sample.resolution)}
+               "resolution": str(settings.sample.resolution), "degenerate_faces": int(mesh.degenerate_faces)}
     figures.update(conv.figures())
     return Result(uv=np.ascontiguousarray(mct.uv), level0=mct.level(0), atlas=mct.atlas(),
                   atlas_offsets=[tuple(int(x) for x in o) for o in mct.atlas_offsets],
