@@ -32,6 +32,9 @@ def _args():
     ap.add_argument("--resolution",
                     help="an int r | density | rmse:X (error target, 8-bit sRGB scale); default: the core's (density)")
     ap.add_argument("--max-r", type=int, help="cap on r for density and rmse:X; default: the core's")
+    ap.add_argument("--density-scale", type=float,
+                    help="density: S_f >= scale x texels per face edge; default: the core's (1). Magnified "
+                    "low-resolution textures (pixel art) need more: 8 for Linear, 32 for Closest")
     ap.add_argument("--threads", type=int, help="0: all cores (default)")
     ap.add_argument("--no-triangulate", action="store_true",
                     help="skip objects with n-gons instead of triangulating them (quads stay quads either way)")
@@ -167,7 +170,8 @@ def main():
             if added:
                 print("textured %s with %s" % (", ".join(added), tex))
     import_seconds = time.perf_counter() - t0
-    given = dict(method=a.method, resolution=a.resolution, max_r=a.max_r, threads=a.threads)
+    given = dict(method=a.method, resolution=a.resolution, max_r=a.max_r, threads=a.threads,
+                 density_scale=a.density_scale)
     opts = {k: v for k, v in given.items() if v is not None}
     opts["triangulate_ngons"] = not a.no_triangulate
     opts["evaluated_mesh"] = bool(a.evaluated)
