@@ -12,9 +12,11 @@ EXPECT = {  # object -> words its report must contain
     "missing_image": "could not be loaded",
     "no_image": "no material has an image",
     "no_material": "no material",
-    "ngon": "n-gon",
+    "ngon": "n-gon",          # with triangulate_ngons=False (the default triangulates)
     "nan_vertex": "",
-    "degenerate": "",
+    "degenerate": "no face has area",  # the one face has zero area; a few such faces are kept
+    "procedural": "'Coords'",  # the reason names the node
+    "driven": "'Driven Mapping'",
 }
 
 

@@ -60,6 +60,13 @@ def test_ngons_triangulated_with_the_option_and_skipped_without(models):
     assert c["faces_after"] == 4 + 4 + 8 + 3 + 1 + 1
 
 
+def test_ngons_operator_one_undo_step(models):
+    r = models["ngons_operator"]
+    assert r["op"] == ["FINISHED"] and r["converted"] and r["sizes_converted"] == [3, 4], r
+    # one undo step takes back the triangulation and the conversion together
+    assert r["sizes_undone"] == [6, 6, 10, 5, 4, 3] and not r["converted_undone"], r
+
+
 def test_gltf_wrap_emulation_becomes_per_axis_wrap(models):
     nodes = models["gltf_wrap_nodes"]
     assert "ShaderNodeMath/PINGPONG" in nodes and "ShaderNodeSeparateXYZ" in nodes, nodes

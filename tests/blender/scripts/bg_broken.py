@@ -62,6 +62,23 @@ def main():
     two.data.materials.append(good)
     two.data.materials.append(other)
     two.data.polygons[1].material_index = 1
+    # image coordinates the converter does not understand: the reason names the node
+    proc = textured_material("procedural", texture)
+    tex = next(n for n in proc.node_tree.nodes if n.type == 'TEX_IMAGE')
+    tc = proc.node_tree.nodes.new("ShaderNodeTexCoord")
+    tc.name = "Coords"
+    proc.node_tree.links.new(tc.outputs["Generated"], tex.inputs["Vector"])
+    objs["procedural"] = mesh_object("procedural", quad, [(0, 1, 2, 3)])
+    objs["procedural"].data.materials.append(proc)
+    drv = textured_material("driven", texture)
+    tex = next(n for n in drv.node_tree.nodes if n.type == 'TEX_IMAGE')
+    mp = drv.node_tree.nodes.new("ShaderNodeMapping")
+    mp.name = "Driven Mapping"
+    drv.node_tree.links.new(mp.outputs["Vector"], tex.inputs["Vector"])
+    fc = mp.inputs["Scale"].driver_add("default_value", 0)
+    fc.driver.expression = "2.0"
+    objs["driven"] = mesh_object("driven", quad, [(0, 1, 2, 3)])
+    objs["driven"].data.materials.append(drv)
     objs["not_a_mesh"] = bpy.data.objects.new("empty", None)
     bpy.context.scene.collection.objects.link(objs["not_a_mesh"])
 
@@ -80,7 +97,8 @@ def main():
     RESULT["convert_object"] = {}
     for k, o in objs.items():
         try:
-            f = mesh_colors.convert_object(o)
+            # n-gons are triangulated by default; "ngon" checks the skip when that is off
+            f = mesh_colors.convert_object(o, triangulate_ngons=(k != "ngon"))
             RESULT["convert_object"][k] = {"status": f["status"], "message": f["message"]}
         except Exception as exc:  # noqa: BLE001
             RESULT["convert_object"][k] = {"status": "exception", "message": "%s: %s" % (type(exc).__name__, exc)}
@@ -90,7 +108,7 @@ def main():
     for o in bpy.context.scene.objects:
         o.select_set(o.name not in ("nonmanifold", "with_subsurf", "with_armature", "two_materials"))
     try:
-        RESULT["operator"] = list(bpy.ops.mesh_colors.convert())
+        RESULT["operator"] = list(bpy.ops.mesh_colors.convert(ngons='SKIP'))
     except Exception as exc:  # noqa: BLE001
         RESULT["operator"] = "exception: %s" % exc
     import json

@@ -230,6 +230,26 @@ def case_ngons():
     mesh = core.Mesh(d.positions, d.face_sizes, d.corner_vertices, d.corner_uvs, allow_degenerate=True)
     out["core_degenerate_after_triangulation"] = int(mesh.degenerate_faces)
     out["faces_after"] = len(me.polygons)
+    # the operator (default: triangulate) and its one undo step
+    op = ngon_object("ngons_op")
+    op.data.materials.append(bpy.data.materials["ngons"])
+    for o in bpy.context.scene.objects:
+        o.select_set(o.name == "ngons_op")
+    bpy.context.view_layer.objects.active = op
+    bpy.ops.ed.undo_push(message="before conversion")
+    res = {"op": list(bpy.ops.mesh_colors.convert())}
+    op = bpy.data.objects["ngons_op"]
+    res["sizes_converted"] = sorted(set(p.loop_total for p in op.data.polygons))
+    res["converted"] = op.get("mesh_colors") is not None
+    # In background mode Blender pushes no undo step for an operator called from Python (see
+    # bg_convert.py); push the step the UI would push, then undo it.
+    if not bpy.ops.ed.undo.poll():
+        bpy.ops.ed.undo_push(message="Convert to Mesh Colors")
+    bpy.ops.ed.undo()
+    op = bpy.data.objects["ngons_op"]
+    res["sizes_undone"] = [p.loop_total for p in op.data.polygons]
+    res["converted_undone"] = op.get("mesh_colors") is not None
+    RESULT["ngons_operator"] = res
 
 
 def mirror_clamp_chain(tree, tex):
