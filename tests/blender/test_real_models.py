@@ -16,7 +16,7 @@ from conftest import BLENDER, REPO, core_has_pack, requires_blender, requires_co
 pytestmark = [requires_blender, requires_core,
               pytest.mark.skipif(not core_has_pack(), reason="the core has no meshcolors.pack yet")]
 
-CASES = ["zero_area", "ngons", "gltf_wrap", "mapping", "modifiers", "pixel_closest", "pixel_linear"]
+CASES = ["zero_area", "ngons", "gltf_wrap", "mapping", "modifiers", "extend_cubic", "pixel_closest", "pixel_linear"]
 FLOOR = 40.0
 
 
@@ -73,6 +73,10 @@ def test_gltf_wrap_emulation_becomes_per_axis_wrap(models):
     assert models["cases"]["gltf_wrap"]["core_wrap"] == [["mirror", "clamp"]]
 
 
+def test_extend_and_cubic_reach_the_core(models):
+    assert models["cases"]["extend_cubic"]["core_image"] == [["clamp", "cubic", "encoded"]]
+
+
 def test_modifiers_base_mesh_warns_and_evaluated_applies(models):
     base = models["modifiers_base"]
     assert base["status"] == "done" and any("change topology" in w for w in base["warnings"]), base
@@ -90,6 +94,7 @@ CLI = {  # file, extra options (the same the add-on run used)
     "gltf_wrap": ("gltf_wrap.glb", []),
     "mapping": ("mapping.glb", []),
     "modifiers": ("modifiers.blend", ["--evaluated"]),
+    "extend_cubic": ("extend_cubic.blend", []),
     "pixel_closest": ("pixel_closest.glb", ["--density-scale", "32", "--max-r", "10", "--samples", "64"]),
     "pixel_linear": ("pixel_linear.glb", ["--density-scale", "8"]),
 }

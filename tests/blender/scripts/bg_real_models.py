@@ -335,6 +335,24 @@ def case_modifiers():
     out["faces"] = len(obj.data.polygons)
 
 
+def case_extend_cubic():
+    """The Image Texture's own extension (Extend) and Cubic interpolation, with UVs partly
+    outside the image; a .blend for the CLI (glTF has no Cubic). Clip is honoured by the core
+    (tests/python/test_image_filtering.py) but its render differs at the image border (36-46 dB
+    measured here: Cycles keeps the colour up to the border and cuts there; not matched yet)."""
+    fresh()
+    obj = uv_sphere("extend_cubic")
+    me = obj.data
+    set_uvs(me, (uvs_of(me) - 0.5) * np.array([1.3, 1.25]) + 0.5)
+    img = save_png("extend_cubic_tex", smooth_texture(64, 5))
+    me.materials.append(material("extend_cubic", img, interpolation='Cubic', extension='EXTEND'))
+    bpy.ops.wm.save_as_mainfile(filepath=os.path.join(WORK, "extend_cubic.blend"), copy=True)
+    out = check_and_render("extend_cubic", obj)
+    from mesh_colors.blender import extract
+    ex = extract.extract(obj)
+    out["core_image"] = [[im.wrap, im.interpolation, im.filter_space] for im in ex.images]
+
+
 def boat(name):
     """A hull: the lower part of a stretched UV sphere, UVs stretched outside [0, 1]."""
     obj = uv_sphere(name, segments=32, rings=16, scale=(2.2, 0.7, 0.55))
@@ -374,6 +392,7 @@ CASES = {
     "gltf_wrap": case_gltf_wrap,
     "mapping": case_mapping,
     "modifiers": case_modifiers,
+    "extend_cubic": case_extend_cubic,
     "pixel_closest": lambda: case_pixel("pixel_closest"),
     "pixel_linear": lambda: case_pixel("pixel_linear"),
 }
