@@ -16,7 +16,7 @@ from conftest import BLENDER, REPO, core_has_pack, requires_blender, requires_co
 pytestmark = [requires_blender, requires_core,
               pytest.mark.skipif(not core_has_pack(), reason="the core has no meshcolors.pack yet")]
 
-CASES = ["zero_area", "ngons", "gltf_wrap", "mapping", "modifiers", "extend_cubic", "pixel_closest", "pixel_linear"]
+CASES = ["zero_area", "ngons", "gltf_wrap", "mapping", "mapping_texture", "modifiers", "extend_cubic", "pixel_closest", "pixel_linear"]
 FLOOR = 40.0
 
 
@@ -100,7 +100,7 @@ CLI = {  # file, extra options (the same the add-on run used)
 }
 
 
-@pytest.mark.parametrize("case", CASES)
+@pytest.mark.parametrize("case", sorted(CLI))
 def test_cli_converts_the_file(models, case, tmp_path):
     name, extra = CLI[case]
     path = os.path.join(models["work"], name)

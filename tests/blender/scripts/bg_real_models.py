@@ -288,11 +288,11 @@ def case_gltf_wrap():
     out["core_wrap"] = [im.wrap for im in ex.images]
 
 
-def mapping_chain(tree, tex):
+def mapping_chain(tree, tex, kind='POINT'):
     uvn = tree.nodes.new("ShaderNodeUVMap")
     uvn.uv_map = "UVMap"
     mp = tree.nodes.new("ShaderNodeMapping")
-    mp.vector_type = 'POINT'
+    mp.vector_type = kind
     mp.inputs["Location"].default_value = (0.15, -0.2, 0.0)
     mp.inputs["Rotation"].default_value = (0.0, 0.0, 0.6)
     mp.inputs["Scale"].default_value = (2.0, 1.5, 1.0)
@@ -307,6 +307,28 @@ def case_mapping():
     obj.data.materials.append(material("mapping", img, chain=mapping_chain))
     export_glb(obj, os.path.join(WORK, "mapping.glb"))
     check_and_render("mapping", obj)
+
+
+def case_mapping_texture():
+    """Type Texture (the inverse transform) and two Mapping nodes in a row (Vector type first)."""
+    fresh()
+    obj = uv_sphere("mapping_texture")
+    img = save_png("mapping_texture_tex", smooth_texture(128, 6))
+
+    def chain(tree, tex):
+        mapping_chain(tree, tex, 'TEXTURE')
+        first = next(n for n in tree.nodes if n.type == 'MAPPING')
+        uvn = next(n for n in tree.nodes if n.type == 'UVMAP')
+        vec = tree.nodes.new("ShaderNodeMapping")
+        vec.vector_type = 'VECTOR'
+        vec.inputs["Rotation"].default_value = (0.0, 0.0, -0.3)
+        vec.inputs["Scale"].default_value = (0.8, 1.3, 1.0)
+        tree.links.new(uvn.outputs["UV"], vec.inputs["Vector"])
+        tree.links.new(vec.outputs["Vector"], first.inputs["Vector"])
+    obj.data.materials.append(material("mapping_texture", img, chain=chain))
+    # The maps magnify the texture (fewer texels per face): at the default density one camera
+    # measured 39.2 dB (the other 61.7), at density_scale 2 43.6 dB: resolution, not the map.
+    check_and_render("mapping_texture", obj, density_scale=2.0)
 
 
 def case_modifiers():
@@ -391,6 +413,7 @@ CASES = {
     "ngons": case_ngons,
     "gltf_wrap": case_gltf_wrap,
     "mapping": case_mapping,
+    "mapping_texture": case_mapping_texture,
     "modifiers": case_modifiers,
     "extend_cubic": case_extend_cubic,
     "pixel_closest": lambda: case_pixel("pixel_closest"),
