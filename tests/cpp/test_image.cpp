@@ -1,0 +1,99 @@
+// Image taps: wrap per axis (and Clip), interpolation (closest, cubic B-spline) and the encoded
+// filter space, through sample_bilinear and through the sampler's fast path (issue 10).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <vector>
+
+#include "meshcolors/meshcolors.h"
+
+using namespace meshcolors;
+
+namespace {
+
+Image ramp_image(int w, int h, Wrap wrap) {
+  std::vector<float> px(size_t(w) * h * 3);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x)
+      for (int c = 0; c < 3; ++c) px[(size_t(y) * w + x) * 3 + c] = float(x) / w + 0.01f * y;
+  return make_image(px.data(), w, h, 3, 0, ColorSpace::Linear, wrap);
+}
+
+float tap(const Image& im, double u, double v) {
+  float out[4];
+  sample_bilinear(im, u, v, out);
+  return out[0];
+}
+
+}  // namespace
+
+TEST(Image, WrapPerAxis) {
+  Image im = ramp_image(8, 8, Wrap::Mirror);
+  im.wrap_v = Wrap::Clamp;
+  EXPECT_FLOAT_EQ(tap(im, 1.7, 0.4), tap(im, 0.3, 0.4));    // mirrored in u
+  EXPECT_FLOAT_EQ(tap(im, 0.3, 2.5), tap(im, 0.3, 1.0));    // clamped in v
+  EXPECT_FLOAT_EQ(tap(im, 0.3, -3.0), tap(im, 0.3, 0.0));
+  im.wrap_u = Wrap::Repeat;
+  EXPECT_NEAR(tap(im, 1.3, 0.4), tap(im, 0.3, 0.4), 1e-6);
+}
+
+TEST(Image, ClipIsZeroOutside) {
+  Image im = ramp_image(4, 4, Wrap::Clip);
+  EXPECT_EQ(tap(im, 1.5, 0.5), 0.0f);
+  EXPECT_EQ(tap(im, 0.5, -0.5), 0.0f);
+  EXPECT_GT(tap(im, 0.5, 0.5), 0.0f);
+  float out[4];
+  sample_bilinear(im, -0.5, 0.5, out);
+  EXPECT_EQ(out[3], 0.0f);  // transparent
+}
+
+TEST(Image, ClosestAndCubic) {
+  Image im = ramp_image(8, 1, Wrap::Repeat);
+  set_filtering(im, Interpolation::Closest, FilterSpace::Linear);
+  for (double u : {0.01, 0.124, 0.126, 0.51, 0.99, 1.01, -0.01})
+    EXPECT_FLOAT_EQ(tap(im, u, 0.5), float(std::fmod(std::floor(u * 8) + 8, 8.0) / 8)) << u;
+  set_filtering(im, Interpolation::Cubic, FilterSpace::Linear);
+  im.wrap_u = Wrap::Clamp;
+  for (double u : {0.3, 0.4, 0.55, 0.6})  // a B-spline reproduces the linear ramp inside
+    EXPECT_NEAR(tap(im, u, 0.5), u - 0.5 / 8, 1e-5) << u;
+}
+
+TEST(Image, EncodedFilterSpace) {
+  const uint8_t px[6] = {0, 0, 0, 255, 255, 255};
+  Image lin = make_image_u8(px, 2, 1, 3, 0, ColorSpace::SRGB, Wrap::Clamp);
+  Image enc = lin;
+  set_filtering(enc, Interpolation::Linear, FilterSpace::Encoded);
+  ASSERT_NE(enc.encoded, nullptr);
+  EXPECT_NEAR(tap(lin, 0.5, 0.5), 0.5f, 1e-6);
+  const float half = std::pow((0.5f + 0.055f) / 1.055f, 2.4f);
+  EXPECT_NEAR(tap(enc, 0.5, 0.5), half, 1e-5);
+  EXPECT_NEAR(tap(enc, 0.25, 0.5), tap(lin, 0.25, 0.5), 1e-6);  // texel centres agree
+  Image linear_source = ramp_image(2, 1, Wrap::Clamp);
+  set_filtering(linear_source, Interpolation::Linear, FilterSpace::Encoded);
+  EXPECT_EQ(linear_source.encoded, nullptr);  // only sRGB images have codes to filter
+}
+
+TEST(Image, SamplerUsesTheImageFiltering) {
+  // One quad over the image, point sampled at r = 5: Closest gives the texel under each
+  // sample, not the bilinear blend.
+  const float pos[12] = {0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0};
+  const float uv[8] = {0, 0, 1, 0, 1, 1, 0, 1};
+  const uint32_t sizes[1] = {4}, cv[4] = {0, 1, 2, 3};
+  MeshInput in;
+  in.positions = pos, in.vertex_count = 4, in.face_sizes = sizes, in.face_count = 1;
+  in.corner_vertices = cv, in.corner_count = 4, in.corner_uvs = uv;
+  Mesh mesh = build_mesh(in);
+  Image im = ramp_image(4, 4, Wrap::Clamp);
+  set_filtering(im, Interpolation::Closest, FilterSpace::Linear);
+  SampleOptions o;
+  o.method = Method::Point, o.policy = Policy::Fixed, o.fixed_r = 5;
+  MeshColors c = sample(mesh, &im, 1, o);
+  const uint32_t face[1] = {0};
+  const float q[2] = {0.3f, 0.6f};  // texel column 1, off its centre
+  float out[4];
+  evaluate(mesh, c, face, q, 1, Filter::Linear, out);
+  float want[4];
+  sample_bilinear(im, 0.3, 0.6, want);
+  EXPECT_NEAR(out[0], want[0], 1e-5);
+  EXPECT_NEAR(out[0], 0.25f + 0.01f * 1, 1e-5);  // column 1 of 4, row 1 (v = 0.6 from the bottom)
+}
