@@ -231,8 +231,8 @@ A source texture, held as linear-light premultiplied RGBA float32, row 0 at the 
 
 Image(array, colorspace="srgb", wrap="repeat", interpolation="linear", filter_space="linear"):
 array (H,W) or (H,W,C) with C in 1..4, uint8, uint16 or float (floats in [0,1] for sRGB).
-wrap: "repeat", "mirror", "clamp" (Blender's Extend) or "clip" (transparent black outside), or a
-pair (u, v) of them (glTF samplers wrap S and T apart). interpolation: "linear" (bilinear),
+wrap: "repeat", "mirror", "clamp" (Blender's Extend) or "clip" (black outside: transparent with
+an alpha channel, opaque without, as Cycles shows it), or a pair (u, v) of them (glTF samplers wrap S and T apart). interpolation: "linear" (bilinear),
 "closest" (the texel under the point) or "cubic" (cubic B-spline, Cycles' Cubic/Smart).
 filter_space: "linear" (taps interpolate linear light) or "encoded" (an sRGB image's taps
 interpolate its sRGB codes and decode after, as Cycles filters 8-bit sRGB images; linear images

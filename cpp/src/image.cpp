@@ -23,6 +23,7 @@ Image make(const T* pixels, int width, int height, int channels, size_t row_stri
   im.width = width;
   im.height = height;
   im.wrap_u = im.wrap_v = wrap;
+  im.has_alpha = channels == 2 || channels == 4;
   auto storage = std::make_shared<std::vector<float>>(size_t(width) * height * 4);
   im.storage = storage;
   im.texels = storage->data();
@@ -71,10 +72,12 @@ inline int wrap_index(int64_t i, int n, Wrap wrap) {
   }
 }
 
-const float kZeroTexel[4] = {0, 0, 0, 0};
+// Clip's texel outside the image: transparent black for images with alpha, else opaque black.
+const float kTransparentBlack[4] = {0, 0, 0, 0};
+const float kOpaqueBlack[4] = {0, 0, 0, 1};
 
-inline const float* texel_at(const float* texels, int width, int x, int y) {
-  if (x < 0 || y < 0) return kZeroTexel;
+inline const float* texel_at(const float* texels, int width, int x, int y, const float* outside) {
+  if (x < 0 || y < 0) return outside;
   return texels + 4 * (size_t(y) * size_t(width) + size_t(x));
 }
 
@@ -132,10 +135,11 @@ Image make_image_u16(const uint16_t* pixels, int width, int height, int channels
 
 void fetch_filtered(const Image& im, int64_t gx, int64_t gy, float fx, float fy, float out[4]) {
   const int W = im.width, H = im.height;
+  const float* outside = im.has_alpha ? kTransparentBlack : kOpaqueBlack;
   if (im.interpolation == Interpolation::Closest) {
     // The texel under the point: floor(u * width), texel centres at +0.5.
     const int x = wrap_index(gx + (fx >= 0.5f), W, im.wrap_u), y = wrap_index(gy + (fy >= 0.5f), H, im.wrap_v);
-    const float* t = texel_at(im.texels, W, x, y);
+    const float* t = texel_at(im.texels, W, x, y, outside);
     for (int k = 0; k < 4; ++k) out[k] = t[k];
     return;
   }
@@ -151,7 +155,7 @@ void fetch_filtered(const Image& im, int64_t gx, int64_t gy, float fx, float fy,
     for (int j = 0; j < 4; ++j) {
       float row[4] = {0, 0, 0, 0};
       for (int i = 0; i < 4; ++i) {
-        const float* t = texel_at(src, W, xs[i], ys[j]);
+        const float* t = texel_at(src, W, xs[i], ys[j], outside);
         for (int k = 0; k < 4; ++k) row[k] += wx[i] * t[k];
       }
       for (int k = 0; k < 4; ++k) acc[k] += wy[j] * row[k];
@@ -160,8 +164,8 @@ void fetch_filtered(const Image& im, int64_t gx, int64_t gy, float fx, float fy,
   } else {
     const int x0 = wrap_index(gx, W, im.wrap_u), x1 = wrap_index(gx + 1, W, im.wrap_u);
     const int y0 = wrap_index(gy, H, im.wrap_v), y1 = wrap_index(gy + 1, H, im.wrap_v);
-    const float *a = texel_at(src, W, x0, y0), *b = texel_at(src, W, x1, y0);
-    const float *c = texel_at(src, W, x0, y1), *d = texel_at(src, W, x1, y1);
+    const float *a = texel_at(src, W, x0, y0, outside), *b = texel_at(src, W, x1, y0, outside);
+    const float *c = texel_at(src, W, x0, y1, outside), *d = texel_at(src, W, x1, y1, outside);
     for (int k = 0; k < 4; ++k) {
       const float top = a[k] + fx * (b[k] - a[k]);
       const float bottom = c[k] + fx * (d[k] - c[k]);

@@ -16,7 +16,7 @@ from conftest import BLENDER, REPO, core_has_pack, requires_blender, requires_co
 pytestmark = [requires_blender, requires_core,
               pytest.mark.skipif(not core_has_pack(), reason="the core has no meshcolors.pack yet")]
 
-CASES = ["zero_area", "ngons", "gltf_wrap", "mapping", "mapping_texture", "modifiers", "extend_cubic", "pixel_closest", "pixel_linear"]
+CASES = ["zero_area", "ngons", "gltf_wrap", "mapping", "mapping_texture", "modifiers", "extend_cubic", "clip_cubic", "pixel_closest", "pixel_linear"]
 FLOOR = 40.0
 
 
@@ -73,8 +73,9 @@ def test_gltf_wrap_emulation_becomes_per_axis_wrap(models):
     assert models["cases"]["gltf_wrap"]["core_wrap"] == [["mirror", "clamp"]]
 
 
-def test_extend_and_cubic_reach_the_core(models):
+def test_extension_and_cubic_reach_the_core(models):
     assert models["cases"]["extend_cubic"]["core_image"] == [["clamp", "cubic", "encoded"]]
+    assert models["cases"]["clip_cubic"]["core_image"] == [["clip", "cubic", "encoded"]]
 
 
 def test_modifiers_base_mesh_warns_and_evaluated_applies(models):
@@ -95,6 +96,7 @@ CLI = {  # file, extra options (the same the add-on run used)
     "mapping": ("mapping.glb", []),
     "modifiers": ("modifiers.blend", ["--evaluated"]),
     "extend_cubic": ("extend_cubic.blend", []),
+    "clip_cubic": ("clip_cubic.blend", []),
     "pixel_closest": ("pixel_closest.glb", ["--density-scale", "32", "--max-r", "10", "--samples", "64"]),
     "pixel_linear": ("pixel_linear.glb", ["--density-scale", "8"]),
 }

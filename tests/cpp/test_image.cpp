@@ -44,7 +44,14 @@ TEST(Image, ClipIsZeroOutside) {
   EXPECT_GT(tap(im, 0.5, 0.5), 0.0f);
   float out[4];
   sample_bilinear(im, -0.5, 0.5, out);
-  EXPECT_EQ(out[3], 0.0f);  // transparent
+  EXPECT_EQ(out[3], 1.0f);  // no alpha channel: opaque black, as Cycles' Color output shows it
+  const float rgba[4 * 4] = {1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1};
+  Image with_alpha = make_image(rgba, 2, 2, 4, 0, ColorSpace::Linear, Wrap::Clip);
+  sample_bilinear(with_alpha, -0.5, 0.5, out);
+  EXPECT_EQ(out[3], 0.0f);  // with alpha: transparent
+  sample_bilinear(with_alpha, 0.0, 0.5, out);  // on the border: half the alpha, premultiplied
+  EXPECT_NEAR(out[3], 0.5f, 1e-6);
+  EXPECT_NEAR(out[0], 0.5f, 1e-6);
 }
 
 TEST(Image, ClosestAndCubic) {

@@ -41,7 +41,11 @@ def test_wrap_per_axis():
         mc.Image(a, "linear", wrap="wrap")
 
 
-def test_clip_is_transparent_black_outside():
+def test_clip_is_black_outside():
+    # no alpha channel: opaque black (Cycles' Color output fades to black at the border)
+    rgb = mc.Image(np.ones((4, 4, 3), np.float32), "linear", wrap="clip")
+    np.testing.assert_allclose(rgb.sample(np.array([[1.5, 0.5]]))[0], [0, 0, 0, 1])
+    # with alpha: transparent black
     a = np.ones((4, 4, 4), np.float32)
     im = mc.Image(a, "linear", wrap="clip")
     s = im.sample(np.array([[0.5, 0.5], [1.5, 0.5], [0.5, -0.7], [1.0 + 0.25, 0.5]]))

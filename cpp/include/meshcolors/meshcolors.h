@@ -124,8 +124,10 @@ Mesh build_mesh(const MeshInput& input);
 // ---------------------------------------------------------------------------------------------
 // Images: linear-light premultiplied RGBA float, row 0 at the top of the picture.
 
-// Per axis (glTF samplers set S and T apart). Clip: outside the image is transparent black
-// (Blender's Image Texture "Clip"); Clamp is Blender's "Extend".
+// Per axis (glTF samplers set S and T apart). Clamp is Blender's "Extend". Clip is Blender's
+// "Clip": outside the image is black, transparent for an image with an alpha channel and opaque
+// for one without (what Cycles' Color output shows: an opaque image fades to black at its border,
+// an image with alpha keeps its color there and fades its alpha).
 enum class Wrap { Repeat, Mirror, Clamp, Clip };
 enum class ColorSpace { SRGB, Linear };
 // How a tap between texel centres is filtered (Blender's Image Texture interpolation, as Cycles
@@ -147,6 +149,7 @@ struct Image {
   Interpolation interpolation = Interpolation::Linear;
   FilterSpace filter_space = FilterSpace::Linear;  // set through set_filtering()
   ColorSpace space = ColorSpace::Linear;           // of the source values (set by make_image*)
+  bool has_alpha = false;                          // the source had an alpha channel (2 or 4)
   const float* texels = nullptr;      // width * height * 4, owned by `storage`
   std::shared_ptr<const std::vector<float>> storage;
   // FilterSpace::Encoded: the sRGB-encoded, premultiplied texels taps interpolate (else null).

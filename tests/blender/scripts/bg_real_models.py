@@ -357,19 +357,18 @@ def case_modifiers():
     out["faces"] = len(obj.data.polygons)
 
 
-def case_extend_cubic():
-    """The Image Texture's own extension (Extend) and Cubic interpolation, with UVs partly
-    outside the image; a .blend for the CLI (glTF has no Cubic). Clip is honoured by the core
-    (tests/python/test_image_filtering.py) but its render differs at the image border (36-46 dB
-    measured here: Cycles keeps the colour up to the border and cuts there; not matched yet)."""
+def case_extension_cubic(case, extension):
+    """The Image Texture's own extension (Extend, or Clip: black outside [0, 1], fading at the
+    border as Cycles shows an image without alpha) and Cubic interpolation, with UVs partly
+    outside the image; a .blend for the CLI (glTF has neither Clip nor Cubic)."""
     fresh()
-    obj = uv_sphere("extend_cubic")
+    obj = uv_sphere(case)
     me = obj.data
     set_uvs(me, (uvs_of(me) - 0.5) * np.array([1.3, 1.25]) + 0.5)
-    img = save_png("extend_cubic_tex", smooth_texture(64, 5))
-    me.materials.append(material("extend_cubic", img, interpolation='Cubic', extension='EXTEND'))
-    bpy.ops.wm.save_as_mainfile(filepath=os.path.join(WORK, "extend_cubic.blend"), copy=True)
-    out = check_and_render("extend_cubic", obj)
+    img = save_png(case + "_tex", smooth_texture(64, 5))
+    me.materials.append(material(case, img, interpolation='Cubic', extension=extension))
+    bpy.ops.wm.save_as_mainfile(filepath=os.path.join(WORK, case + ".blend"), copy=True)
+    out = check_and_render(case, obj)
     from mesh_colors.blender import extract
     ex = extract.extract(obj)
     out["core_image"] = [[im.wrap, im.interpolation, im.filter_space] for im in ex.images]
@@ -415,7 +414,8 @@ CASES = {
     "mapping": case_mapping,
     "mapping_texture": case_mapping_texture,
     "modifiers": case_modifiers,
-    "extend_cubic": case_extend_cubic,
+    "extend_cubic": lambda: case_extension_cubic("extend_cubic", 'EXTEND'),
+    "clip_cubic": lambda: case_extension_cubic("clip_cubic", 'CLIP'),
     "pixel_closest": lambda: case_pixel("pixel_closest"),
     "pixel_linear": lambda: case_pixel("pixel_linear"),
 }
