@@ -82,7 +82,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   mi.face_image = face_image.data();
   mi.allow_degenerate = flags & 1;
 
-  // Two tiny images: w x h in 1..8 (or 16384 x 1), LDR or HDR, any wrap.
+  // Two tiny images: w x h in 1..8 (or 16384 x 1), LDR or HDR, any wrap per axis, interpolation and filter space.
   std::vector<Image> images;
   try {
     for (int i = 0; i < 2; ++i) {
@@ -94,8 +94,12 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
         const float x = in.u8() / 255.0f;
         px[k] = (hdr && k % 4 != 3) ? x * x * 1e4f : x;
       }
-      const Wrap wrap = Wrap(in.u8() % 3);
-      images.push_back(make_image(px.data(), w, h, 4, 0, (flags & 2) ? ColorSpace::SRGB : ColorSpace::Linear, wrap));
+      const uint8_t mode = in.u8();  // wrap per axis (4 modes each), interpolation, filter space
+      images.push_back(make_image(px.data(), w, h, 4, 0, (flags & 2) ? ColorSpace::SRGB : ColorSpace::Linear,
+                                  Wrap(mode % 4)));
+      images.back().wrap_v = Wrap((mode / 4) % 4);
+      set_filtering(images.back(), Interpolation((mode / 16) % 3),
+                    (mode & 128) ? FilterSpace::Encoded : FilterSpace::Linear);
     }
   } catch (const Error&) {
     return 0;

@@ -68,8 +68,9 @@ def apply_modifiers(obj):
 
 def triangulate_ngons(obj):
     """Triangulate the faces with more than 4 sides (quads and triangles stay) with Blender's own
-    polygon fill in the face plane (bmesh BEAUTY: ear clipping, then edge flips that never make
-    a zero-area triangle where another choice exists); returns the count."""
+    polygon fill in the face plane (bmesh BEAUTY: ear clipping, then beauty edge flips; concave
+    and collinear-cornered polygons come out without zero-area triangles, tested in
+    test_real_models.py); returns the count."""
     import bmesh
     me = obj.data
     bm = bmesh.new()
