@@ -16,7 +16,7 @@ from conftest import BLENDER, REPO, core_has_pack, requires_blender, requires_co
 pytestmark = [requires_blender, requires_core,
               pytest.mark.skipif(not core_has_pack(), reason="the core has no meshcolors.pack yet")]
 
-CASES = ["zero_area", "ngons", "gltf_wrap", "mapping", "mapping_texture", "modifiers", "extend_cubic", "clip_cubic", "pixel_closest", "pixel_linear"]
+CASES = ["zero_area", "ngons", "gltf_wrap", "mapping", "mapping_texture", "modifiers", "array_solidify", "extend_cubic", "clip_cubic", "pixel_closest", "pixel_linear"]
 FLOOR = 40.0
 
 
@@ -73,6 +73,12 @@ def test_gltf_wrap_emulation_becomes_per_axis_wrap(models):
     assert models["cases"]["gltf_wrap"]["core_wrap"] == [["mirror", "clamp"]]
 
 
+def test_array_solidify_evaluated_keeps_the_rim(models):
+    c = models["cases"]["array_solidify"]
+    assert c["modifiers_left"] == [] and c["faces"] == 3 * (2 * 36 + 24), c
+    assert c["degenerate_faces"] > 0  # Solidify's rim faces have zero area in UV: kept, not refused
+
+
 def test_extension_and_cubic_reach_the_core(models):
     assert models["cases"]["extend_cubic"]["core_image"] == [["clamp", "cubic", "encoded"]]
     assert models["cases"]["clip_cubic"]["core_image"] == [["clip", "cubic", "encoded"]]
@@ -95,6 +101,7 @@ CLI = {  # file, extra options (the same the add-on run used)
     "gltf_wrap": ("gltf_wrap.glb", []),
     "mapping": ("mapping.glb", []),
     "modifiers": ("modifiers.blend", ["--evaluated"]),
+    "array_solidify": ("array_solidify.blend", ["--evaluated"]),
     "extend_cubic": ("extend_cubic.blend", []),
     "clip_cubic": ("clip_cubic.blend", []),
     "pixel_closest": ("pixel_closest.glb", ["--density-scale", "32", "--max-r", "10", "--samples", "64"]),

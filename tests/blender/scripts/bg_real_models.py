@@ -357,6 +357,25 @@ def case_modifiers():
     out["faces"] = len(obj.data.polygons)
 
 
+def case_array_solidify():
+    """Array + Solidify (rim faces whose UVs collapse to zero area), evaluated mesh."""
+    fresh()
+    bpy.ops.mesh.primitive_grid_add(x_subdivisions=6, y_subdivisions=6, size=1.0)
+    obj = bpy.context.active_object
+    obj.name = "array_solidify"
+    img = save_png("array_solidify_tex", smooth_texture(128, 7))
+    obj.data.materials.append(material("array_solidify", img))
+    arr = obj.modifiers.new("Array", 'ARRAY')
+    arr.count = 3
+    arr.relative_offset_displace = (1.1, 0.0, 0.0)
+    sol = obj.modifiers.new("Solidify", 'SOLIDIFY')
+    sol.thickness = 0.15
+    bpy.ops.wm.save_as_mainfile(filepath=os.path.join(WORK, "array_solidify.blend"), copy=True)
+    out = check_and_render("array_solidify", obj, evaluated_mesh=True)
+    out["modifiers_left"] = [m.type for m in obj.modifiers]
+    out["faces"] = len(obj.data.polygons)
+
+
 def case_extension_cubic(case, extension):
     """The Image Texture's own extension (Extend, or Clip: black outside [0, 1], fading at the
     border as Cycles shows an image without alpha) and Cubic interpolation, with UVs partly
@@ -414,6 +433,7 @@ CASES = {
     "mapping": case_mapping,
     "mapping_texture": case_mapping_texture,
     "modifiers": case_modifiers,
+    "array_solidify": case_array_solidify,
     "extend_cubic": lambda: case_extension_cubic("extend_cubic", 'EXTEND'),
     "clip_cubic": lambda: case_extension_cubic("clip_cubic", 'CLIP'),
     "pixel_closest": lambda: case_pixel("pixel_closest"),
