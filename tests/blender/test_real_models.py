@@ -16,7 +16,7 @@ from conftest import BLENDER, REPO, core_has_pack, requires_blender, requires_co
 pytestmark = [requires_blender, requires_core,
               pytest.mark.skipif(not core_has_pack(), reason="the core has no meshcolors.pack yet")]
 
-CASES = ["zero_area", "ngons", "gltf_wrap", "mapping", "mapping_texture", "modifiers", "array_solidify", "extend_cubic", "clip_cubic", "pixel_closest", "pixel_linear"]
+CASES = ["zero_area", "ngons", "gltf_wrap", "gltf_repeat_mirror", "mapping", "mapping_texture", "modifiers", "array_solidify", "extend_cubic", "clip_cubic", "pixel_closest", "pixel_linear"]
 FLOOR = 40.0
 
 
@@ -71,6 +71,9 @@ def test_gltf_wrap_emulation_becomes_per_axis_wrap(models):
     nodes = models["gltf_wrap_nodes"]
     assert "ShaderNodeMath/PINGPONG" in nodes and "ShaderNodeSeparateXYZ" in nodes, nodes
     assert models["cases"]["gltf_wrap"]["core_wrap"] == [["mirror", "clamp"]]
+    nodes = models["gltf_repeat_mirror_nodes"]
+    assert "ShaderNodeMath/WRAP" in nodes and "ShaderNodeMath/PINGPONG" in nodes, nodes
+    assert models["cases"]["gltf_repeat_mirror"]["core_wrap"] == [["repeat", "mirror"]]
 
 
 def test_array_solidify_evaluated_keeps_the_rim(models):
@@ -99,6 +102,7 @@ CLI = {  # file, extra options (the same the add-on run used)
     "zero_area": ("zero_area.glb", []),
     "ngons": ("ngons.obj", []),
     "gltf_wrap": ("gltf_wrap.glb", []),
+    "gltf_repeat_mirror": ("gltf_repeat_mirror.glb", []),
     "mapping": ("mapping.glb", []),
     "modifiers": ("modifiers.blend", ["--evaluated"]),
     "array_solidify": ("array_solidify.blend", ["--evaluated"]),

@@ -252,21 +252,33 @@ def case_ngons():
     RESULT["ngons_operator"] = res
 
 
-def mirror_clamp_chain(tree, tex):
-    """The glTF importer's emulation of MIRRORED_REPEAT in S and CLAMP in T (the exporter
-    recognises it and writes that sampler)."""
+def wrap_chain(tree, tex, modes=("mirror", None)):
+    """The glTF importer's emulation of wrap modes per axis (default MIRRORED_REPEAT in S and,
+    with the image on Extend, CLAMP in T): the exporter recognises it and writes that sampler."""
     uvn = tree.nodes.new("ShaderNodeUVMap")
     uvn.uv_map = "UVMap"
     sep = tree.nodes.new("ShaderNodeSeparateXYZ")
     com = tree.nodes.new("ShaderNodeCombineXYZ")
-    pp = tree.nodes.new("ShaderNodeMath")
-    pp.operation = 'PINGPONG'
-    pp.inputs[1].default_value = 1.0
     tree.links.new(uvn.outputs["UV"], sep.inputs[0])
-    tree.links.new(sep.outputs["X"], pp.inputs[0])
-    tree.links.new(pp.outputs[0], com.inputs["X"])
-    tree.links.new(sep.outputs["Y"], com.inputs["Y"])
+    for axis, mode in zip("XY", modes):
+        if mode is None:
+            tree.links.new(sep.outputs[axis], com.inputs[axis])
+            continue
+        m = tree.nodes.new("ShaderNodeMath")
+        if mode == "mirror":
+            m.operation = 'PINGPONG'
+            m.inputs[1].default_value = 1.0
+        else:
+            m.operation = 'WRAP'
+            m.inputs[1].default_value = 0.0
+            m.inputs[2].default_value = 1.0
+        tree.links.new(sep.outputs[axis], m.inputs[0])
+        tree.links.new(m.outputs[0], com.inputs[axis])
     tree.links.new(com.outputs[0], tex.inputs["Vector"])
+
+
+def mirror_clamp_chain(tree, tex):
+    wrap_chain(tree, tex, ("mirror", None))
 
 
 def case_gltf_wrap():
@@ -286,6 +298,26 @@ def case_gltf_wrap():
     from mesh_colors.blender import extract
     ex = extract.extract(obj)
     out["core_wrap"] = [im.wrap for im in ex.images]
+
+
+def case_gltf_repeat_mirror():
+    """REPEAT in S and MIRRORED_REPEAT in T: the importer's Math Wrap and Ping-Pong nodes."""
+    fresh()
+    obj = uv_sphere("gltf_repeat_mirror")
+    me = obj.data
+    set_uvs(me, uvs_of(me) * np.array([2.2, 2.4]) - np.array([0.6, 0.7]))
+    img = save_png("gltf_repeat_mirror_tex", smooth_texture(128, 8))
+    me.materials.append(material("gltf_repeat_mirror", img, extension='EXTEND',
+                                 chain=lambda t, x: wrap_chain(t, x, ("repeat", "mirror"))))
+    path = export_glb(obj, os.path.join(WORK, "gltf_repeat_mirror.glb"))
+    fresh()
+    obj = import_glb(path)
+    mat = obj.material_slots[0].material
+    RESULT["gltf_repeat_mirror_nodes"] = sorted(n.bl_idname + ("/" + n.operation if n.type == 'MATH' else "")
+                                                for n in mat.node_tree.nodes)
+    out = check_and_render("gltf_repeat_mirror", obj)
+    from mesh_colors.blender import extract
+    out["core_wrap"] = [im.wrap for im in extract.extract(obj).images]
 
 
 def mapping_chain(tree, tex, kind='POINT'):
@@ -430,6 +462,7 @@ CASES = {
     "zero_area": case_zero_area,
     "ngons": case_ngons,
     "gltf_wrap": case_gltf_wrap,
+    "gltf_repeat_mirror": case_gltf_repeat_mirror,
     "mapping": case_mapping,
     "mapping_texture": case_mapping_texture,
     "modifiers": case_modifiers,
