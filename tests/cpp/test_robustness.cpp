@@ -290,8 +290,8 @@ TEST(TexelWalk, SpanWalkVisitsWhatTheBoxWalkVisits) {
           const glm::dvec2 p(px + 0.5, py + 0.5);
           const double b1 = cross(p - a, e - a) / den, b2 = cross(b - a, p - a) / den;
           if (b1 < 0 || b2 < 0 || b1 + b2 > 1 || (skip && b2 == 0)) continue;
-          boxed.push_back({double(wrap_texel(int64_t(px), image.width, image.wrap)),
-                           double(wrap_texel(int64_t(py), image.height, image.wrap)), 0, 0});
+          boxed.push_back({double(wrap_texel(int64_t(px), image.width, image.wrap_u)),
+                           double(wrap_texel(int64_t(py), image.height, image.wrap_v)), 0, 0});
         }
     };
     box(c[0], c[1], c[2], false);
