@@ -73,6 +73,7 @@ void bind_texture(py::module_& m) {
   py::class_<PyTexture, std::shared_ptr<PyTexture>>(m, "_MCT", "Compiled mesh color texture; see meshcolors.MCT.")
       .def_property_readonly("mesh", [](const PyTexture& p) { return p.mesh; })
       .def_property_readonly("level_count", [](const PyTexture& p) { return p.tex.level_count; })
+      .def_property_readonly("chain_level_count", [](const PyTexture& p) { return p.tex.chain_level_count; })
       .def_property_readonly("block_count", [](const PyTexture& p) { return p.tex.block_count; })
       .def_property_readonly("corner_us", [](py::object self) {
         const PyTexture& p = self.cast<const PyTexture&>();

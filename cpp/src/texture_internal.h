@@ -3,6 +3,7 @@
 // samples.
 #pragma once
 
+#include <algorithm>
 #include <cstdint>
 #include <vector>
 
@@ -44,19 +45,27 @@ std::vector<int32_t> texture_claims(const Mesh& mesh, const MeshColorTexture& te
                                     TextureContainer container, int level,
                                     std::vector<int32_t>* owner = nullptr);
 
+// The level whose block face f uses in level l: min(l, layout_r[f]). A block shrinks with the
+// levels until its lattice is one segment (vertex colors, level layout_r[f]) and keeps that block
+// at every coarser level, so its 4D position is u_s / 2^min(l, layout_r[f]) + u_d (SPEC 5).
+inline int face_level(const MeshColorTexture& t, size_t f, int level) {
+  return std::min<int>(level, t.layout_r[f]);
+}
+
 // Texel (x from the left, y up from the bottom) of layout lattice (i, j) of face f in level l
 // (level-local, no container offset). i, j may step one past the lattice (extra texels).
 inline void lattice_texel(const Mesh& mesh, const MeshColorTexture& t, size_t f, int level, int64_t i,
                           int64_t j, int64_t* x, int64_t* y) {
   const float* us = &t.corner_us[2 * size_t(mesh.face_first[f])];
   const FacePlacement& p = t.faces[f];
-  *x = (int64_t(us[0]) >> level) + int64_t(t.face_ud[2 * f] - 0.5f) + i * p.d1[0] + j * p.d2[0];
-  *y = (int64_t(us[1]) >> level) + int64_t(t.face_ud[2 * f + 1] - 0.5f) + i * p.d1[1] + j * p.d2[1];
+  const int lf = face_level(t, f, level);
+  *x = (int64_t(us[0]) >> lf) + int64_t(t.face_ud[2 * f] - 0.5f) + i * p.d1[0] + j * p.d2[0];
+  *y = (int64_t(us[1]) >> lf) + int64_t(t.face_ud[2 * f + 1] - 0.5f) + i * p.d1[1] + j * p.d2[1];
 }
 
-// Block segments of face f in level l.
+// Block segments of face f in level l: 2^(layout_r[f] - min(l, layout_r[f])), at least 1.
 inline uint32_t layout_segments(const MeshColorTexture& t, size_t f, int level) {
-  return std::max(1u, (1u << t.layout_r[f]) >> level);
+  return (1u << t.layout_r[f]) >> face_level(t, f, level);
 }
 
 // A texel as a linear combination of stored samples (weights sum to 1).

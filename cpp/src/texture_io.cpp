@@ -52,8 +52,8 @@ std::unique_ptr<OIIO::ImageOutput> create(const std::string& path) {
 
 std::vector<uint8_t> texture_u8(const MeshColorTexture& t, TextureContainer container, int level, int* width,
                                 int* height, bool padded) {
-  if (container == TextureContainer::Chain && (level < 0 || level >= t.level_count))
-    throw Error("texture level out of range");
+  if (container == TextureContainer::Chain && (level < 0 || level >= t.chain_level_count))
+    throw Error("texture level out of range (the chain holds " + std::to_string(t.chain_level_count) + ")");
   const TextureImage img = container == TextureContainer::Chain && !padded ? t.levels[level]
                                                                            : texture_image(t, container, level);
   const int W = img.width, H = img.height;
@@ -109,7 +109,7 @@ TextureImage decode_u8(const uint8_t* rgba, int width, int height) {
 
 std::vector<TextureImage> texture_images_u8(const MeshColorTexture& t, TextureContainer container) {
   std::vector<TextureImage> out;
-  const int n = container == TextureContainer::Chain ? t.level_count : 1;
+  const int n = container == TextureContainer::Chain ? t.chain_level_count : 1;
   for (int l = 0; l < n; ++l) {
     int w = 0, h = 0;
     const std::vector<uint8_t> px = texture_u8(t, container, l, &w, &h, false);
@@ -167,7 +167,7 @@ void write_texture_exr(const std::string& path, const MeshColorTexture& t) {
     spec.attribute("openexr:roundingmode", 0);  // ROUND_DOWN, as GL
     spec.attribute("oiio:ColorSpace", "Linear");
     spec.attribute("compression", "zip");
-    spec.attribute("meshcolors:levels", t.level_count);
+    spec.attribute("meshcolors:levels", t.chain_level_count);
     spec.attribute("DateTime", kFixedDateTime);
     const auto mode = l == 0 ? OIIO::ImageOutput::Create : OIIO::ImageOutput::AppendMIPLevel;
     if (!out->open(path, spec, mode) || !out->write_image(OIIO::TypeDesc::FLOAT, levels[l].texels.data()))
@@ -178,14 +178,14 @@ void write_texture_exr(const std::string& path, const MeshColorTexture& t) {
 
 void write_texture_tiff(const std::string& path, const MeshColorTexture& t) {
   auto out = create(path);
-  if (t.level_count > 1 && !out->supports("multiimage"))
+  if (t.chain_level_count > 1 && !out->supports("multiimage"))
     throw IOError("'" + path + "': this format cannot hold several subimages");
-  for (int l = 0; l < t.level_count; ++l) {
+  for (int l = 0; l < t.chain_level_count; ++l) {
     const TextureImage img = texture_image(t, TextureContainer::Chain, l);
     OIIO::ImageSpec spec(img.width, img.height, 4, OIIO::TypeDesc::FLOAT);
     spec.attribute("oiio:ColorSpace", "Linear");
     spec.attribute("compression", "zip");
-    spec.attribute("meshcolors:levels", t.level_count);
+    spec.attribute("meshcolors:levels", t.chain_level_count);
     spec.attribute("DateTime", kFixedDateTime);
     const auto mode = l == 0 ? OIIO::ImageOutput::Create : OIIO::ImageOutput::AppendSubimage;
     if (!out->open(path, spec, mode) || !out->write_image(OIIO::TypeDesc::FLOAT, img.texels.data()))

@@ -27,6 +27,7 @@ struct Block {
 struct Placed {
   int64_t w0 = 0, h0 = 0;  // base size
   std::vector<int64_t> w, h;
+  int chain_levels = 1;    // levels the chain holds: as many as fit max_size (at least level 0)
   int64_t chain_w = 0, chain_h = 0, atlas_w = 0, atlas_h = 0;
   std::vector<int64_t> atlas_x, atlas_y;
 };
@@ -38,6 +39,11 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 // Shelf packing, largest blocks first: a row is as tall as its first block; the next row starts
 // S_row + 1 texels higher, split into its scalable and constant parts so that every level is the
 // same packing scaled. Sums of larger powers of two keep each u_s a multiple of the block's S.
+// A block of resolution r shrinks with the levels until level r (one segment) and keeps that
+// size after: its position is u_s / 2^min(l, r) + u_d. Blocks never overlap at any level because
+// every block's left and lower neighbours have r at least its own: at level l a neighbour ends at
+// (xs + S) / 2^min(l, r') + xd + cw <= (xs + S) / 2^min(l, r) + xd + cw, where the block starts
+// (r' >= r, so the neighbour's scalable part shrinks at least as fast).
 void shelf(std::vector<Block>& blocks, int64_t row_width) {
   int64_t xs = 0, xd = 0, ys = 0, yd = 0, row_S = -1;
   for (Block& b : blocks) {
@@ -55,33 +61,47 @@ void shelf(std::vector<Block>& blocks, int64_t row_width) {
   }
 }
 
-Placed measure(const std::vector<Block>& blocks, int L) {
+// Extents of every level 0..L of the blocks as placed, the chain (level 0 as large as every
+// level it holds needs: W >> l must hold level l) and the atlas (level 0 at the bottom-left, the
+// other levels either in a column to its right or in a row above it, whichever is smaller).
+Placed measure(const std::vector<Block>& blocks, int L, int64_t max_size) {
   Placed p;
   p.w.assign(L + 1, 0);
   p.h.assign(L + 1, 0);
   for (const Block& b : blocks)
     for (int l = 0; l <= L; ++l) {
-      const int64_t S = (int64_t(1) << b.r) >> l;
-      p.w[l] = std::max(p.w[l], (b.xs >> l) + b.xd + S + b.cw());
-      p.h[l] = std::max(p.h[l], (b.ys >> l) + b.yd + S + 1);
+      const int lb = std::min<int>(l, b.r);
+      const int64_t S = (int64_t(1) << b.r) >> lb;
+      p.w[l] = std::max(p.w[l], (b.xs >> lb) + b.xd + S + b.cw());
+      p.h[l] = std::max(p.h[l], (b.ys >> lb) + b.yd + S + 1);
     }
   p.w0 = p.w[0], p.h0 = p.h[0];
-  // A chain level is W >> l: level 0 must hold 2^l times every coarser level's blocks.
-  for (int l = 0; l <= L; ++l) {
-    p.chain_w = std::max(p.chain_w, p.w[l] << l);
-    p.chain_h = std::max(p.chain_h, p.h[l] << l);
+  // A chain level is W >> l: level 0 must hold 2^l times every coarser level's blocks. The chain
+  // keeps the levels that fit max_size (level 0 always: the atlas is at least as large).
+  p.chain_w = p.w0, p.chain_h = p.h0, p.chain_levels = 1;
+  for (int l = 1; l <= L; ++l) {
+    const int64_t cw = std::max(p.chain_w, p.w[l] << l), ch = std::max(p.chain_h, p.h[l] << l);
+    if (std::max(cw, ch) > max_size) break;
+    p.chain_w = cw, p.chain_h = ch, p.chain_levels = l + 1;
   }
   p.atlas_x.assign(L + 1, 0);
   p.atlas_y.assign(L + 1, 0);
-  int64_t column_w = 0, column_h = 0;
+  int64_t column_w = 0, column_h = 0, row_w = 0, row_h = 0;
   for (int l = 1; l <= L; ++l) {
-    p.atlas_x[l] = p.w[0];
-    p.atlas_y[l] = column_h;
-    column_h += p.h[l];
-    column_w = std::max(column_w, p.w[l]);
+    column_h += p.h[l], column_w = std::max(column_w, p.w[l]);
+    row_w += p.w[l], row_h = std::max(row_h, p.h[l]);
   }
-  p.atlas_w = p.w[0] + column_w;
-  p.atlas_h = std::max(p.h[0], column_h);
+  const int64_t cw = p.w0 + column_w, ch = std::max(p.h0, column_h);
+  const int64_t rw = std::max(p.w0, row_w), rh = p.h0 + row_h;
+  const bool column = double(cw) * double(ch) <= double(rw) * double(rh);
+  int64_t at = 0;
+  for (int l = 1; l <= L; ++l) {
+    p.atlas_x[l] = column ? p.w0 : at;
+    p.atlas_y[l] = column ? at : p.h0;
+    at += column ? p.h[l] : p.w[l];
+  }
+  p.atlas_w = column ? cw : rw;
+  p.atlas_h = column ? ch : rh;
   return p;
 }
 
@@ -167,9 +187,9 @@ Layout make_blocks(const Mesh& mesh, const std::vector<uint8_t>& layout_r, const
   return lay;
 }
 
-// Tries row widths around the square root of the level-0 area: among those whose every image
-// fits max_size, the smallest base image, and within 1% of it the squarest chain (the chain's
-// level 0 is the image that meets max_size first).
+// Tries row widths around the square root of the level-0 area: among those whose atlas (the
+// largest image: all levels) fits max_size, the smallest atlas, and within 1% of it the smallest
+// base image (level 0, the plain UV atlas).
 bool place(Layout& lay, const TextureOptions& o) {
   double area = 0;
   int64_t widest = 1;
@@ -182,26 +202,25 @@ bool place(Layout& lay, const TextureOptions& o) {
   struct Candidate {
     int64_t w;
     bool fits;
-    double area;
-    int64_t side;
+    double atlas, base;
   };
   std::vector<Candidate> tried;
   for (int k = 0; k <= 30; ++k) {
     const int64_t w = std::max<int64_t>(widest, int64_t(std::ceil(side * (0.6 + 0.03 * k))));
     shelf(lay.blocks, w);
-    const Placed p = measure(lay.blocks, lay.L);
-    tried.push_back({w, std::max({p.chain_w, p.chain_h, p.atlas_w, p.atlas_h}) <= o.max_size,
-                     double(p.w0) * double(p.h0), std::max(p.chain_w, p.chain_h)});
+    const Placed p = measure(lay.blocks, lay.L, o.max_size);
+    tried.push_back({w, std::max(p.atlas_w, p.atlas_h) <= o.max_size, double(p.atlas_w) * double(p.atlas_h),
+                     double(p.w0) * double(p.h0)});
   }
   const bool any_fits = std::any_of(tried.begin(), tried.end(), [](const Candidate& c) { return c.fits; });
   double best_area = 0;
   for (const Candidate& c : tried)
-    if (c.fits == any_fits && (best_area == 0 || c.area < best_area)) best_area = c.area;
+    if (c.fits == any_fits && (best_area == 0 || c.atlas < best_area)) best_area = c.atlas;
   const Candidate* best = nullptr;
   for (const Candidate& c : tried)
-    if (c.fits == any_fits && c.area <= best_area * 1.01 && (!best || c.side < best->side)) best = &c;
+    if (c.fits == any_fits && c.atlas <= best_area * 1.01 && (!best || c.base < best->base)) best = &c;
   shelf(lay.blocks, best->w);
-  lay.placed = measure(lay.blocks, lay.L);
+  lay.placed = measure(lay.blocks, lay.L, o.max_size);
   return any_fits;
 }
 
@@ -335,41 +354,54 @@ MeshColorTexture pack_texture(const Mesh& mesh, const MeshColors& input, const T
   MeshColorTexture t;
   MeshColors colors = input;
   TextureStats st;
-  const size_t F = mesh.face_count();
   Layout lay;
+  // Blocks at the faces' own resolution (SPEC 5: a face that reaches vertex colors early keeps its
+  // block while the others shrink), so the layout does not depend on L; L only decides how many
+  // levels are stored. Automatic L (max_level = -1) is max r_f, lowered while the atlas does not
+  // fit max_size before any face loses resolution.
+  int auto_cap = kMaxLevel;
+  bool need_blocks = true;
   for (int step = 0;; ++step) {
     const auto tp = std::chrono::steady_clock::now();
-    const int min_r = *std::min_element(colors.face_r.begin(), colors.face_r.end());
-    const int L = o.max_level < 0 ? min_r : o.max_level;
-    t.layout_r.resize(F);
-    for (size_t f = 0; f < F; ++f) t.layout_r[f] = uint8_t(std::max<int>(colors.face_r[f], L));
-    lay = make_blocks(mesh, t.layout_r, o);
+    const int max_r = *std::max_element(colors.face_r.begin(), colors.face_r.end());
+    const int L = o.max_level < 0 ? std::min(max_r, auto_cap) : o.max_level;
+    t.layout_r = colors.face_r;
+    if (need_blocks) {
+      lay = make_blocks(mesh, t.layout_r, o);
+      st.pairing_seconds += seconds_since(tp);
+      need_blocks = false;
+    }
     lay.L = L;
-    st.pairing_seconds += seconds_since(tp);
     const auto tl = std::chrono::steady_clock::now();
     const bool fits = place(lay, o);
     st.layout_seconds += seconds_since(tl);
     if (fits) break;
+    if (o.max_level < 0 && L > 0) {  // fewer levels first: the same blocks, a smaller atlas
+      auto_cap = L - 1;
+      continue;
+    }
     const Placed& p = lay.placed;
-    const std::string need = std::to_string(std::max(p.chain_w, p.atlas_w)) + " x " +
-                             std::to_string(std::max(p.chain_h, p.atlas_h));
-    const int top = *std::max_element(colors.face_r.begin(), colors.face_r.end());
+    const std::string need = std::to_string(p.atlas_w) + " x " + std::to_string(p.atlas_h);
+    const int top = max_r;
     if (o.exact)
       throw ResourceError("pack: the texture needs " + need + " texels, above max_size = " +
                           std::to_string(o.max_size) + " (exact resolution was asked; lower r or raise max_size)");
-    if (top == 0 || step > 4 * kMaxLevel)
+    if (top == 0 || step > (kMaxLevel + 2) * (kMaxLevel + 2))
       throw ResourceError("pack: the texture needs " + need + " texels even with vertex colors only, above max_size = " +
                           std::to_string(o.max_size));
     size_t lowered = 0;
     colors = lower_largest(mesh, colors, o, &lowered);
     st.lowered_faces += lowered;
     ++st.lowered_steps;
+    auto_cap = kMaxLevel;
+    need_blocks = true;
     if (!progress.report(0, 1)) progress.check();
   }
   const Placed& p = lay.placed;
   const int L = lay.L;
-  // Memory: the levels' images (at most 4/3 of the base), float RGBA.
-  const double texels = double(p.w0) * double(p.h0) * 4.0 / 3.0;
+  // Memory: the levels' images (their blocks' extent), float RGBA.
+  double texels = 0;
+  for (int l = 0; l <= L; ++l) texels += double(p.w[l]) * double(p.h[l]);
   if (texels * 16.0 > double(o.max_bytes))
     throw ResourceError("pack: the texture images would need " + std::to_string(uint64_t(texels * 16.0)) +
                         " bytes, above max_bytes = " + std::to_string(o.max_bytes));
@@ -384,6 +416,7 @@ MeshColorTexture pack_texture(const Mesh& mesh, const MeshColors& input, const T
     t.atlas_offset[2 * l + 1] = int32_t(p.atlas_y[l]);
   }
   t.chain_width = int(p.chain_w), t.chain_height = int(p.chain_h);
+  t.chain_level_count = p.chain_levels;
   t.atlas_width = int(p.atlas_w), t.atlas_height = int(p.atlas_h);
   assign(mesh, lay, t);
   for (const Block& b : lay.blocks) {
@@ -405,15 +438,17 @@ MeshColorTexture pack_texture(const Mesh& mesh, const MeshColors& input, const T
   fill_texture(mesh, o, std::move(colors), t, progress);
   t.stats.fill_seconds = seconds_since(tf);
 
-  double unique = 0, chain_texels = 0;
+  double unique = 0, chain_unique = 0, chain_texels = 0;
   for (int l = 0; l <= L; ++l) {
     unique += double(t.level_samples[l]);
+    if (l >= t.chain_level_count) continue;
+    chain_unique += double(t.level_samples[l]);
     chain_texels += double(t.chain_level_width(l)) * double(t.chain_level_height(l));
   }
   const double s0 = double(t.level_samples[0]);
   t.stats.texel_efficiency = s0 / (double(p.w0) * double(p.h0));
   t.stats.texel_efficiency_level0_chain = s0 / (double(p.chain_w) * double(p.chain_h));
-  t.stats.texel_efficiency_chain = unique / chain_texels;
+  t.stats.texel_efficiency_chain = chain_unique / chain_texels;
   t.stats.texel_efficiency_atlas = unique / (double(p.atlas_w) * double(p.atlas_h));
   t.stats.seconds = seconds_since(t0);
   return t;

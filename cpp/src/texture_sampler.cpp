@@ -1,5 +1,6 @@
 // CPU reference sampler of a mesh color texture: what GPU texture hardware does with it
-// (C. Yuksel, "Mesh Color Textures", HPG 2017, section 4: 4D coordinates u_s / 2^l + u_d),
+// (C. Yuksel, "Mesh Color Textures", HPG 2017, section 4: 4D coordinates u_s / 2^l + u_d, with
+// l clamped per face to its block's last level, min(l, layout_r[f])),
 // plus the measures built on it: seam error (SPEC 6) and block footprints.
 #include <algorithm>
 #include <cmath>
@@ -35,7 +36,7 @@ TextureImage texture_image(const MeshColorTexture& t, TextureContainer container
 std::vector<TextureImage> texture_images(const MeshColorTexture& t, TextureContainer container) {
   if (container != TextureContainer::Chain) return {texture_image(t, container, 0)};
   std::vector<TextureImage> out;
-  for (int l = 0; l < t.level_count; ++l) out.push_back(texture_image(t, container, l));
+  for (int l = 0; l < t.chain_level_count; ++l) out.push_back(texture_image(t, container, l));
   return out;
 }
 
@@ -46,6 +47,9 @@ void texture_level_frame(const MeshColorTexture& t, TextureContainer container, 
   *ox = *oy = 0;
   switch (container) {
     case TextureContainer::Chain:
+      if (level >= t.chain_level_count)
+        throw Error("level " + std::to_string(level) + " is not in the chain (it holds " +
+                    std::to_string(t.chain_level_count) + " levels within max_size)");
       *width = t.chain_level_width(level), *height = t.chain_level_height(level);
       break;
     case TextureContainer::Atlas:
@@ -77,7 +81,7 @@ struct Sampler {
       if (imgs[k].width <= 0 || imgs[k].height <= 0 ||
           imgs[k].texels.size() != size_t(imgs[k].width) * size_t(imgs[k].height) * 4)
         throw Error("sample_texture: image " + std::to_string(k) + " is malformed");
-    levels = container == TextureContainer::Chain  ? int(std::min<size_t>(n, size_t(t.level_count)))
+    levels = container == TextureContainer::Chain  ? int(std::min<size_t>(n, size_t(t.chain_level_count)))
              : container == TextureContainer::Atlas ? t.level_count
                                                     : 1;
   }
@@ -97,7 +101,7 @@ struct Sampler {
       X = Y = 0;
       for (int k = 0; k < 4; ++k) X += w[k] * us[2 * k], Y += w[k] * us[2 * k + 1];
     }
-    const double scale = std::ldexp(1.0, -level);
+    const double scale = std::ldexp(1.0, -face_level(t, f, level));
     double ox = 0, oy = 0;
     if (container == TextureContainer::Atlas) ox = t.atlas_offset[2 * level], oy = t.atlas_offset[2 * level + 1];
     *px = X * scale + t.face_ud[2 * f] + ox;

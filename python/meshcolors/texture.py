@@ -11,26 +11,31 @@ Texture space: positions are in texels of a level, x right and y UP from the bot
 image, texel centres at +0.5, so UV = position / size (origin bottom-left, like input UVs);
 images are numpy arrays with row 0 at the TOP. Each internal face corner has a scalable
 coordinate `corner_us` (level-0 texels, a multiple of the face's block size) and each face a
-constant offset `face_ud`; the corner's position in level l is u_s / 2**l + u_d.
+constant offset `face_ud`; the corner's position in level l is u_s / 2**min(l, r_f) + u_d with
+r_f = `layout_r[f]`: a block shrinks until it holds vertex colors (level r_f) and keeps that
+2x2 block at coarser levels. A renderer needs (u_s, u_d, r_f) per face corner; see
+cpp/include/meshcolors/texture.h and the README ("Mip chains").
 
 Blocks: two triangles sharing an edge -> (S+1)x(S+1), the shared edge on the diagonal; two that
 do not -> (S+4)x(S+1), each diagonal followed by extra texels c3 = c1 + c2 - c0 (two lone
 (S+1)x(S+1) blocks for S <= 2); a quad -> (S+1)x(S+1). Pairs come from a maximum matching among
 equal-resolution triangles.
 
-Levels: the texture stores levels 0..L (`levels` = L + 1). L defaults to the smallest face level
-r_f, where the coarsest face is down to vertex colors and the layout cannot shrink further; a
-larger `max_level` (pack) lays coarser faces out finer than their colors (exact linear interpolation).
-Past L a sampler clamps the level of detail to L (GL_TEXTURE_MAX_LEVEL = L on a GPU).
+Levels: the texture stores levels 0..L (`levels` = L + 1). L defaults to max r_f, where every face
+is down to vertex colors (fewer only when the atlas would not fit max_size); a larger `max_level`
+(pack) stores further levels of smoothed vertex colors. Past L a sampler clamps the level of
+detail to L (GL_TEXTURE_MAX_LEVEL = L on a GPU).
 
 Images of one layout, all with the same texel positions:
   - level(l): level l alone at its blocks' extent; level(0) is the "base" image, a normal UV
     atlas for any renderer with `uv`.
   - chain: level l padded to max(1, W >> l) x max(1, H >> l) for a real GPU mip chain. Level 0
-    must be 2**l times as large as every coarser level's blocks (their +1 texels do not
-    shrink), so the chain wastes texels at level 0 (see stats).
-  - atlas: one image, level 0 at the bottom-left and levels 1..L stacked to its right, level l
-    at `atlas_offsets[l]`, for renderers that cannot upload custom mip levels.
+    must be 2**l times as large as every coarser level's blocks (their +1 texels and the blocks
+    at vertex colors do not shrink), so the chain wastes texels at level 0 (see stats) and holds
+    the first `chain_levels` levels only: those for which that fits max_size.
+  - atlas: one image with every level, level 0 at the bottom-left and levels 1..L in a column to
+    its right (or a row above it), level l at `atlas_offsets[l]`, for renderers that cannot
+    upload custom mip levels.
 
 Corners: Mesh faces with more than 4 corners are fan-triangulated into internal faces
 (mesh.face_source). Per-corner arrays here (`corner_us`, `corner_uv()`) are per INTERNAL face
@@ -124,8 +129,13 @@ class MCT:
 
     @property
     def levels(self) -> int:
-        """Number of stored levels (L + 1)."""
+        """Number of stored levels (L + 1); every one is in the atlas."""
         return int(self._core.level_count)
+
+    @property
+    def chain_levels(self) -> int:
+        """Number of levels the GPU mip chain holds (<= levels: those that fit max_size)."""
+        return int(self._core.chain_level_count)
 
     @property
     def corner_us(self) -> np.ndarray:
@@ -154,7 +164,8 @@ class MCT:
 
     @property
     def layout_r(self) -> np.ndarray:
-        """(F,) uint8 block resolution log2 of every internal face (max(r_f, L))."""
+        """(F,) uint8 block resolution log2 r_f of every internal face: the face's block shrinks
+        until level r_f and keeps its size after (position u_s / 2**min(l, r_f) + u_d)."""
         return self._core.layout_r
 
     @property
@@ -213,13 +224,15 @@ class MCT:
 
     def corner_position(self, level: int = 0, container: str = "base") -> np.ndarray:
         """(Q, 2) float64 texel position (y up) of every internal face corner in `level` of a
-        container: u_s / 2**level + u_d (+ the atlas offset)."""
-        if not 0 <= level < self.levels:
-            raise ValueError(f"level {level} is out of range [0, {self.levels - 1}]")
+        container: u_s / 2**min(level, r_f) + u_d (+ the atlas offset)."""
+        n = self.chain_levels if container == "chain" else self.levels
+        if not 0 <= level < n:
+            raise ValueError(f"level {level} is out of range [0, {n - 1}] of the {container}")
         self._size(level, container)
         first = np.asarray(self.mesh.face_first)
         face_of_corner = np.repeat(np.arange(len(first) - 1), np.diff(first))
-        p = self.corner_us.astype(np.float64) / (1 << level) + self.face_ud[face_of_corner]
+        lf = np.minimum(level, self.layout_r.astype(np.int64))[face_of_corner]
+        p = self.corner_us.astype(np.float64) / np.exp2(lf)[:, None] + self.face_ud[face_of_corner]
         if container == "atlas":
             p = p + self.atlas_offsets[level]
         return p
@@ -249,7 +262,7 @@ class MCT:
 
     def chain(self) -> List[np.ndarray]:
         """The GPU mip chain: level l padded to max(1, W >> l) x max(1, H >> l)."""
-        return [self._core.image("chain", l) for l in range(self.levels)]
+        return [self._core.image("chain", l) for l in range(self.chain_levels)]
 
     def chain_level(self, l: int) -> np.ndarray:
         """Level l of the GPU mip chain (padded)."""

@@ -8,8 +8,24 @@
 //    (so UV = position / size, origin bottom-left, like the input UVs); texel centres at +0.5.
 //    Images themselves are stored row 0 at the TOP, like every Image of the core.
 //  - 4D coordinates: every internal face corner has a scalable coordinate u_s (level-0 texels,
-//    a multiple of the face's block resolution) and every face a constant offset u_d (which
-//    includes the +0.5); the corner's position in level l is u_s / 2^l + u_d.
+//    a multiple of the face's block resolution S_f = 2^r_f) and every face a constant offset u_d
+//    (which includes the +0.5); the corner's position in level l is
+//        u_s / 2^min(l, r_f) + u_d        (r_f = layout_r[f], the face's block resolution log2).
+//    A block shrinks with the levels until its lattice is one segment (vertex colors, level r_f)
+//    and keeps that 2x2 block (5x2 for an unshared pair) at every coarser level, holding that
+//    level's colors (mip_level() keeps smoothing vertex colors); the faces still above their
+//    coarsest lattice shrink around it. So one small face never shortens the chain (SPEC 5).
+//  - What a renderer needs per face, beyond u_s per corner: u_d (2 numbers) and r_f (1 small
+//    integer): a shader computes, for each level it filters, p = u_s * exp2(-min(l, r_f)) + u_d
+//    (+ the atlas offset of l), then bilinear at p; trilinear blends levels floor(lod) and
+//    floor(lod) + 1, each with its own p (one hardware trilinear fetch cannot do this: the two
+//    levels are not the same coordinates scaled). A glTF / real-time consumer splits vertices per
+//    face corner (u_s is per corner anyway) and carries (u_s, u_d, r_f) as vertex attributes, e.g.
+//    TEXCOORD_0 = u_s, TEXCOORD_1 = u_d and r_f in a custom float attribute (_MC_BLOCK_R), with a
+//    flat or constant-per-face interpolation. Level 0 alone needs none of it: UV = (u_s + u_d) /
+//    size is a plain UV atlas.
+//  - Blocks never overlap at any level: rows are placed largest first, and a block's left and
+//    lower neighbours shrink at least as fast as it does (texture_layout.cpp).
 //  - Blocks: a shared-edge triangle pair is (S+1)x(S+1) with the shared edge on the diagonal; an
 //    unshared pair is (S+4)x(S+1): each triangle's diagonal is followed by a row of extra texels
 //    c3 = c1 + c2 - c0, which makes bilinear filtering exactly linear along the diagonal; a quad
@@ -17,19 +33,19 @@
 //    (For S <= 2 two lone blocks are used instead of an unshared pair: they are no wider.)
 //  - Levels: the texture stores levels 0..L. Level l holds one mip_level() step of level l - 1
 //    as stored, that is mip_level(mesh, colors, l) of the adjusted colors, adjusted again for
-//    8 bits (TextureOptions::adjust_8bit); each face's block at S_lay >> l where
-//    S_lay = 2^max(r_f, L) is the face's block resolution. L (TextureOptions::max_level)
-//    defaults to the smallest r_f: the level where the coarsest face is down to vertex colors;
-//    below it the layout cannot shrink any further (a block cannot be smaller than its
-//    vertices, and 4D positions stop landing on texel centres), so the texture stops there. Asking for more levels lays the coarser faces out at S = 2^L, their
-//    texels linearly interpolated from their own lattice (exact, and still seam-free). Past L a
-//    sampler clamps the level of detail to L, as GL_TEXTURE_MAX_LEVEL = L does on a GPU.
-//  - Containers from the same layout: a true mip chain (level l is max(1, W >> l) by
-//    max(1, H >> l), the blocks at the bottom-left) and a single-level mip atlas (level 0 at the
-//    bottom-left, levels 1..L stacked upwards to its right; level l is at atlas_offset[l]). The
-//    chain's level 0 must be big enough for every coarser level (a block's +1 texels do not
-//    shrink): a full chain to vertex colors cannot use more than about S^2 / (2S)^2 = 1/4 of its
-//    level 0. The atlas and the "base" image (level 0 cropped to its blocks, a normal UV atlas
+//    8 bits (TextureOptions::adjust_8bit); each face's block at 2^(r_f - min(l, r_f)) segments.
+//    L (TextureOptions::max_level) defaults to max r_f: the level where every face is down to
+//    vertex colors (past it nothing shrinks any more), lowered only where the atlas would not fit
+//    max_size. A larger max_level stores further levels of smoothed vertex colors in the same
+//    blocks. Past L a sampler clamps the level of detail to L (GL_TEXTURE_MAX_LEVEL = L).
+//  - Containers from the same layout: a single-level mip atlas (level 0 at the bottom-left,
+//    levels 1..L in a column to its right or a row above it, whichever is smaller; level l is at
+//    atlas_offset[l]) that holds every level, and a true mip chain (level l is max(1, W >> l) by
+//    max(1, H >> l), the blocks at the bottom-left) that holds the first chain_level_count of
+//    them: a chain level must be 2^-l of level 0 while the blocks at vertex colors do not
+//    shrink, so level 0 must be 4^l times as large as level l's blocks (4^L x 2 texels per
+//    face pair at the bottom of a full chain); the chain keeps the levels for which that fits
+//    max_size. The atlas and the "base" image (level 0 cropped to its blocks, a normal UV atlas
 //    for any renderer) do not pay that.
 #pragma once
 
@@ -50,8 +66,9 @@ enum class TextureContainer { Chain, Atlas, Base };
 enum class TextureFilter { Nearest, Bilinear, Trilinear };
 
 struct TextureOptions {
-  // The coarsest level stored, L (the texture has L + 1 levels); -1: the smallest r_f.
-  // Must be <= kMaxLevel.
+  // The coarsest level stored, L (the texture has L + 1 levels); -1: max r_f (every face at
+  // vertex colors), fewer only where the atlas would not fit max_size. Must be <= kMaxLevel.
+  // Every level is in the atlas; the chain holds the first chain_level_count (those that fit).
   int max_level = -1;
   // Largest width and height of any image made (the chain's level 0, the atlas, the base).
   int max_size = 16384;
@@ -88,7 +105,7 @@ struct TextureStats {
   // Unique stored samples / texels.
   double texel_efficiency = 0;          // level 0 against the base image
   double texel_efficiency_level0_chain = 0;  // level 0 against the chain's level-0 image
-  double texel_efficiency_chain = 0;    // all levels against all chain images
+  double texel_efficiency_chain = 0;    // the chain's levels against its images
   double texel_efficiency_atlas = 0;    // all levels against the atlas
   double max_adjustment = 0;            // largest change of any stored sample, any level
   int adjust_iterations = 0;            // most iterations any level needed
@@ -99,8 +116,8 @@ struct TextureStats {
 };
 
 // Where a face's lattice lands: texel centre of lattice (i, j) in level l is
-// corner0_l + i * d1 + j * d2, with corner0_l = us0 / 2^l + ud (d1, d2 unit steps, possibly
-// diagonal or mirrored; they do not change with the level).
+// corner0_l + i * d1 + j * d2, with corner0_l = us0 / 2^min(l, r_f) + ud (d1, d2 unit steps,
+// possibly diagonal or mirrored; they do not change with the level).
 struct FacePlacement {
   int32_t block = -1;
   int8_t d1[2] = {0, 0}, d2[2] = {0, 0};
@@ -116,11 +133,12 @@ struct TextureImage {
 };
 
 struct MeshColorTexture {
-  int level_count = 0;               // L + 1
+  int level_count = 0;               // L + 1: the levels stored (all in the atlas)
+  int chain_level_count = 0;         // levels the chain container holds (<= level_count; fit max_size)
   // Per level, the mesh colors it holds; [0] is the level-0 colors after lowering (max_size)
   // and the 8-bit adjustment.
   std::vector<MeshColors> level_colors;
-  std::vector<uint8_t> layout_r;     // per internal face: block resolution log2
+  std::vector<uint8_t> layout_r;     // per internal face: block resolution log2 r_f (= its colors' r)
   std::vector<float> corner_us;      // 2 per internal face corner (Mesh::face_first order)
   std::vector<float> face_ud;        // 2 per internal face
   std::vector<FacePlacement> faces;  // per internal face
@@ -148,10 +166,11 @@ struct MeshColorTexture {
 // max_bytes, Cancelled when the progress callback says stop.
 MeshColorTexture pack_texture(const Mesh& mesh, const MeshColors& colors, const TextureOptions& options);
 
-// One image of a container: Chain -> level `level` at max(1, W >> l) x max(1, H >> l); Atlas ->
-// the atlas (level ignored); Base -> level 0 at its blocks' extent (level ignored).
+// One image of a container: Chain -> level `level` (< chain_level_count) at max(1, W >> l) x
+// max(1, H >> l); Atlas -> the atlas (level ignored); Base -> level 0 at its blocks' extent
+// (level ignored).
 TextureImage texture_image(const MeshColorTexture& texture, TextureContainer container, int level);
-// All images of a container: Chain -> level_count images, Atlas -> { atlas }, Base -> { base }.
+// All images of a container: Chain -> chain_level_count images, Atlas -> { atlas }, Base -> { base }.
 // Where a sampler wants Chain images, texture.levels serves as well (same positions, no padding).
 std::vector<TextureImage> texture_images(const MeshColorTexture& texture, TextureContainer container);
 
@@ -199,10 +218,10 @@ double texture_seam_error(const Mesh& mesh, const MeshColorTexture& texture, con
 // PNG: 8-bit sRGB of the Base image (level 0 as a plain UV atlas) or of the Atlas.
 void write_texture_png(const std::string& path, const MeshColorTexture& texture, TextureContainer container);
 // EXR: half, linear, premultiplied, tiled, with the chain as real mip levels. OpenEXR wants the
-// chain down to 1x1: levels past L are 2x2 box filtered from the one above (the sampler never
-// uses them; the file's "meshcolors:levels" attribute says how many are real).
+// chain down to 1x1: levels past the chain's are 2x2 box filtered from the one above (the sampler
+// never uses them; the file's "meshcolors:levels" attribute says how many are real).
 void write_texture_exr(const std::string& path, const MeshColorTexture& texture);
-// TIFF: float, linear, premultiplied, one subimage per level of the chain (levels 0..L).
+// TIFF: float, linear, premultiplied, one subimage per level of the chain.
 void write_texture_tiff(const std::string& path, const MeshColorTexture& texture);
 // Reads every MIP level (or, where there are none, every subimage) of a file as linear
 // premultiplied float images, row 0 at top; 8-bit files are decoded from sRGB and their
