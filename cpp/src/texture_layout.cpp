@@ -4,7 +4,9 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <string>
+#include <utility>
 
 #include "texture_internal.h"
 
@@ -36,17 +38,14 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-// Shelf packing, largest blocks first: a row is as tall as its first block; the next row starts
-// S_row + 1 texels higher, split into its scalable and constant parts so that every level is the
-// same packing scaled. Sums of larger powers of two keep each u_s a multiple of the block's S.
-// A block of resolution r shrinks with the levels until level r (one segment) and keeps that
-// size after: its position is u_s / 2^min(l, r) + u_d. Blocks never overlap at any level because
-// every block's left and lower neighbours have r at least its own: at level l a neighbour ends at
-// (xs + S) / 2^min(l, r') + xd + cw <= (xs + S) / 2^min(l, r) + xd + cw, where the block starts
-// (r' >= r, so the neighbour's scalable part shrinks at least as fast).
-void shelf(std::vector<Block>& blocks, int64_t row_width) {
+// Shelf packing of blocks[begin, end) (sorted largest first) relative to the origin (0, 0): a
+// row is as tall as its first block; the next row starts S_row + 1 texels higher, split into its
+// scalable and constant parts so that every level is the same packing scaled. Sums of larger
+// powers of two keep each u_s a multiple of the block's S.
+void shelf(std::vector<Block>& blocks, size_t begin, size_t end, int64_t row_width) {
   int64_t xs = 0, xd = 0, ys = 0, yd = 0, row_S = -1;
-  for (Block& b : blocks) {
+  for (size_t k = begin; k < end; ++k) {
+    Block& b = blocks[k];
     const int64_t S = int64_t(1) << b.r;
     if (row_S >= 0 && xs + xd + S + b.cw() > row_width && xs + xd > 0) {
       ys += row_S;
@@ -61,9 +60,165 @@ void shelf(std::vector<Block>& blocks, int64_t row_width) {
   }
 }
 
+// Extent of a set of blocks at every level 0..L (texels of that level).
+struct Extents {
+  std::vector<int64_t> w, h;
+  explicit Extents(int L) : w(L + 1, 0), h(L + 1, 0) {}
+  void add(const Block& b, int64_t ox_s, int64_t ox_d, int64_t oy_s, int64_t oy_d) {
+    for (size_t l = 0; l < w.size(); ++l) {
+      const int lb = std::min<int>(int(l), b.r);
+      const int64_t S = (int64_t(1) << b.r) >> lb;
+      w[l] = std::max(w[l], ((ox_s + b.xs) >> lb) + ox_d + b.xd + S + b.cw());
+      h[l] = std::max(h[l], ((oy_s + b.ys) >> lb) + oy_d + b.yd + S + 1);
+    }
+  }
+  double cost() const {
+    double c = 0;
+    for (size_t l = 0; l < w.size(); ++l) c += double(w[l]) * double(h[l]);
+    return c;
+  }
+};
+
+// Origin O(l) = O_s / 2^min(l, r) + O_d (O_s a multiple of 2^r) for a group of blocks of
+// resolution r placed past the far edge E(l) of what is placed already: O(l) >= E(l) at every
+// level, so nothing overlaps at any level. Candidates are tight at level 0 and one other level j
+// (O_s (1 - 2^-min(j, r)) = E(0) - E(j)); O_d is then the least that clears every level.
+std::vector<std::pair<int64_t, int64_t>> origins(const std::vector<int64_t>& E, int r) {
+  const int L = int(E.size()) - 1;
+  const int64_t unit = int64_t(1) << r;
+  std::vector<int64_t> scal{0};
+  for (int j = 1; j <= L; ++j) {
+    const int lj = std::min(j, r);
+    if (lj == 0) continue;
+    const double os = double(E[0] - E[j]) / (1.0 - std::ldexp(1.0, -lj));
+    scal.push_back(int64_t(std::floor(os / unit)) * unit);
+    scal.push_back(int64_t(std::ceil(os / unit)) * unit);
+  }
+  std::sort(scal.begin(), scal.end());
+  scal.erase(std::unique(scal.begin(), scal.end()), scal.end());
+  std::vector<std::pair<int64_t, int64_t>> out;
+  for (int64_t os : scal) {
+    if (os < 0) continue;
+    int64_t od = std::numeric_limits<int64_t>::min();
+    for (int l = 0; l <= L; ++l) od = std::max(od, E[l] - (os >> std::min(l, r)));
+    out.push_back({os, od});
+  }
+  return out;
+}
+
+// Level-aware packing (SPEC 5: faces at their coarsest lattice keep their block while the others
+// shrink). Blocks of one resolution r form a group, shelf-packed on its own (every block in it
+// shrinks alike, so it stays a shelf at every level). Groups are placed one after the other, in
+// decreasing r or in increasing r (`coarse_first`), each to the right of or above the bounding
+// boxes of all levels of what is placed, at an origin from origins(): no two blocks overlap at
+// any level, and u_s stays a multiple of the block's S. Each group's side, row width and origin
+// are the candidates' cheapest by the summed bounding-box areas of all levels; `first` scales the
+// first group's row width (the caller tries several).
+void pack_groups(std::vector<Block>& blocks, int L, double first, bool coarse_first) {
+  std::vector<std::pair<size_t, size_t>> groups;
+  for (size_t begin = 0; begin < blocks.size();) {
+    size_t end = begin;
+    while (end < blocks.size() && blocks[end].r == blocks[begin].r) ++end;
+    groups.push_back({begin, end});
+    begin = end;
+  }
+  if (coarse_first) std::reverse(groups.begin(), groups.end());
+  Extents q(L);
+  bool placed_any = false;
+  for (const auto& [begin, end] : groups) {
+    const int r = blocks[begin].r;
+    const int64_t S = int64_t(1) << r;
+    double area = 0;
+    for (size_t k = begin; k < end; ++k) area += double(S + blocks[k].cw()) * double(S + 1);
+    const int64_t widest = S + 4;
+    struct Option {
+      bool top;
+      int64_t row_width, os, od;
+    };
+    std::vector<Option> options;
+    if (!placed_any) {
+      options.push_back({true, std::max<int64_t>(widest, int64_t(std::ceil(std::sqrt(area) * first))), 0, 0});
+    } else {
+      std::vector<int64_t> widths;
+      for (double m : {0.5, 1.0, 2.0}) widths.push_back(std::max<int64_t>(widest, int64_t(std::ceil(q.w[0] * m))));
+      widths.push_back(std::max<int64_t>(widest, int64_t(std::ceil(std::sqrt(area)))));
+      const auto top = origins(q.h, r), right = origins(q.w, r);
+      for (int64_t w : widths)
+        for (const auto& o : top) options.push_back({true, w, o.first, o.second});
+      for (double m : {0.5, 1.0, 2.0}) {
+        // To the right, about m times as tall as what is placed: rows of (S + 1) texels.
+        const double rows = std::max(1.0, std::floor(q.h[0] * m / double(S + 1)));
+        const int64_t w = std::max<int64_t>(widest, int64_t(std::ceil(area / (S + 1) / rows)) + widest);
+        for (const auto& o : right) options.push_back({false, w, o.first, o.second});
+      }
+    }
+    double best_cost = -1;
+    Option best{};
+    Extents best_q(L);
+    for (const Option& op : options) {
+      shelf(blocks, begin, end, op.row_width);
+      Extents e = q;
+      for (size_t k = begin; k < end; ++k)
+        e.add(blocks[k], op.top ? 0 : op.os, op.top ? 0 : op.od, op.top ? op.os : 0, op.top ? op.od : 0);
+      const double c = e.cost();
+      if (best_cost < 0 || c < best_cost) best_cost = c, best = op, best_q = e;
+    }
+    shelf(blocks, begin, end, best.row_width);
+    for (size_t k = begin; k < end; ++k) {
+      Block& b = blocks[k];
+      if (best.top) b.ys += best.os, b.yd += best.od;
+      else b.xs += best.os, b.xd += best.od;
+    }
+    q = best_q;
+    placed_any = true;
+  }
+}
+
+// The atlas: level 0 at the bottom-left, levels 1..L packed around it bottom-left first on a
+// skyline, within a width of w0 + w_l (l = 0..L: the candidates); the smallest area wins (ties:
+// the first candidate). Levels never overlap: each sits on the skyline of those before it.
+void atlas(Placed& p, int L) {
+  double best = -1;
+  for (int c = 0; c <= L; ++c) {
+    const int64_t limit = p.w0 + (c == 0 ? 0 : p.w[c]);
+    std::vector<std::pair<int64_t, int64_t>> sky{{0, 0}};  // (x from, height) steps, x ascending
+    std::vector<int64_t> ax(L + 1, 0), ay(L + 1, 0);
+    int64_t W = 0, H = 0;
+    for (int l = 0; l <= L; ++l) {
+      int64_t bx = 0, by = -1;
+      for (size_t k = 0; k < sky.size(); ++k) {
+        const int64_t x = sky[k].first;
+        if (x + p.w[l] > limit && x > 0) break;
+        int64_t y = 0;
+        for (size_t m = k; m < sky.size() && sky[m].first < x + p.w[l]; ++m) y = std::max(y, sky[m].second);
+        if (by < 0 || y < by) bx = x, by = y;
+      }
+      ax[l] = bx, ay[l] = by;
+      W = std::max(W, bx + p.w[l]), H = std::max(H, by + p.h[l]);
+      // Raise the skyline over [bx, bx + w) to by + h.
+      const int64_t x1 = bx + p.w[l];
+      int64_t after = 0;  // height at x1 before the change
+      for (const auto& st : sky)
+        if (st.first <= x1) after = st.second;
+      std::vector<std::pair<int64_t, int64_t>> next;
+      for (const auto& st : sky)
+        if (st.first < bx) next.push_back(st);
+      next.push_back({bx, by + p.h[l]});
+      next.push_back({x1, after});
+      for (const auto& st : sky)
+        if (st.first > x1) next.push_back(st);
+      sky = std::move(next);
+    }
+    const double area = double(W) * double(H);
+    if (best < 0 || area < best) {
+      best = area;
+      p.atlas_x = ax, p.atlas_y = ay, p.atlas_w = W, p.atlas_h = H;
+    }
+  }
+}
+
 // Extents of every level 0..L of the blocks as placed, the chain (level 0 as large as every
-// level it holds needs: W >> l must hold level l) and the atlas (level 0 at the bottom-left, the
-// other levels either in a column to its right or in a row above it, whichever is smaller).
+// level it holds needs: W >> l must hold level l) and the atlas (atlas()).
 Placed measure(const std::vector<Block>& blocks, int L, int64_t max_size) {
   Placed p;
   p.w.assign(L + 1, 0);
@@ -84,24 +239,7 @@ Placed measure(const std::vector<Block>& blocks, int L, int64_t max_size) {
     if (std::max(cw, ch) > max_size) break;
     p.chain_w = cw, p.chain_h = ch, p.chain_levels = l + 1;
   }
-  p.atlas_x.assign(L + 1, 0);
-  p.atlas_y.assign(L + 1, 0);
-  int64_t column_w = 0, column_h = 0, row_w = 0, row_h = 0;
-  for (int l = 1; l <= L; ++l) {
-    column_h += p.h[l], column_w = std::max(column_w, p.w[l]);
-    row_w += p.w[l], row_h = std::max(row_h, p.h[l]);
-  }
-  const int64_t cw = p.w0 + column_w, ch = std::max(p.h0, column_h);
-  const int64_t rw = std::max(p.w0, row_w), rh = p.h0 + row_h;
-  const bool column = double(cw) * double(ch) <= double(rw) * double(rh);
-  int64_t at = 0;
-  for (int l = 1; l <= L; ++l) {
-    p.atlas_x[l] = column ? p.w0 : at;
-    p.atlas_y[l] = column ? at : p.h0;
-    at += column ? p.h[l] : p.w[l];
-  }
-  p.atlas_w = column ? cw : rw;
-  p.atlas_h = column ? ch : rh;
+  atlas(p, L);
   return p;
 }
 
@@ -187,29 +325,23 @@ Layout make_blocks(const Mesh& mesh, const std::vector<uint8_t>& layout_r, const
   return lay;
 }
 
-// Tries row widths around the square root of the level-0 area: among those whose atlas (the
-// largest image: all levels) fits max_size, the smallest atlas, and within 1% of it the smallest
-// base image (level 0, the plain UV atlas).
+// Tries several row widths for the finest group (pack_groups): among the packings whose atlas
+// (the largest image: all levels) fits max_size, the smallest atlas, and within 1% of it the
+// smallest base image (level 0, the plain UV atlas).
 bool place(Layout& lay, const TextureOptions& o) {
-  double area = 0;
-  int64_t widest = 1;
-  for (const Block& b : lay.blocks) {
-    const int64_t S = int64_t(1) << b.r;
-    area += double(S + b.cw()) * double(S + 1);
-    widest = std::max(widest, S + b.cw());
-  }
-  const double side = std::sqrt(std::max(area, 1.0));
   struct Candidate {
-    int64_t w;
+    double first;
+    bool coarse_first;
     bool fits;
     double atlas, base;
   };
   std::vector<Candidate> tried;
-  for (int k = 0; k <= 30; ++k) {
-    const int64_t w = std::max<int64_t>(widest, int64_t(std::ceil(side * (0.6 + 0.03 * k))));
-    shelf(lay.blocks, w);
+  for (int k = 0; k <= 9; ++k) {
+    const double first = 0.6 + 0.2 * (k % 5);
+    const bool coarse_first = k >= 5;
+    pack_groups(lay.blocks, lay.L, first, coarse_first);
     const Placed p = measure(lay.blocks, lay.L, o.max_size);
-    tried.push_back({w, std::max(p.atlas_w, p.atlas_h) <= o.max_size, double(p.atlas_w) * double(p.atlas_h),
+    tried.push_back({first, coarse_first, std::max(p.atlas_w, p.atlas_h) <= o.max_size, double(p.atlas_w) * double(p.atlas_h),
                      double(p.w0) * double(p.h0)});
   }
   const bool any_fits = std::any_of(tried.begin(), tried.end(), [](const Candidate& c) { return c.fits; });
@@ -219,7 +351,7 @@ bool place(Layout& lay, const TextureOptions& o) {
   const Candidate* best = nullptr;
   for (const Candidate& c : tried)
     if (c.fits == any_fits && c.atlas <= best_area * 1.01 && (!best || c.base < best->base)) best = &c;
-  shelf(lay.blocks, best->w);
+  pack_groups(lay.blocks, lay.L, best->first, best->coarse_first);
   lay.placed = measure(lay.blocks, lay.L, o.max_size);
   return any_fits;
 }
