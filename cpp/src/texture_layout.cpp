@@ -488,8 +488,8 @@ MeshColorTexture pack_texture(const Mesh& mesh, const MeshColors& input, const T
   TextureStats st;
   Layout lay;
   // Blocks at the faces' own resolution (SPEC 5: a face that reaches vertex colors early keeps its
-  // block while the others shrink), so the layout does not depend on L; L only decides how many
-  // levels are stored. Automatic L (max_level = -1) is max r_f, lowered while the atlas does not
+  // block while the others shrink); L decides how many levels are stored (and which levels the
+  // packing weighs). Automatic L (max_level = -1) is max r_f, lowered while the atlas does not
   // fit max_size before any face loses resolution.
   int auto_cap = kMaxLevel;
   bool need_blocks = true;

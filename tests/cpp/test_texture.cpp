@@ -38,10 +38,16 @@ const std::vector<TextureContainer> kContainers = {TextureContainer::Chain, Text
 
 // Every lattice sample of every level, sampled bilinearly at exactly that level, gives the
 // stored (level) color.
+int container_levels(const MeshColorTexture& t, TextureContainer container) {
+  return container == TextureContainer::Chain ? t.chain_level_count
+         : container == TextureContainer::Atlas ? t.level_count
+                                                : 1;
+}
+
 double sample_exactness(const Mesh& mesh, const MeshColorTexture& t, TextureContainer container) {
   const std::vector<TextureImage> images = texture_images(t, container);
   double worst = 0;
-  for (int l = 0; l < t.level_count; ++l) {
+  for (int l = 0; l < container_levels(t, container); ++l) {
     const MeshColors& c = t.level_colors[l];
     std::vector<uint32_t> faces;
     std::vector<float> coords, lods, expect;
@@ -72,7 +78,7 @@ double sample_exactness(const Mesh& mesh, const MeshColorTexture& t, TextureCont
 double max_seam(const Mesh& mesh, const MeshColorTexture& t, TextureContainer container, bool u8) {
   std::vector<TextureImage> images;
   if (u8) {
-    const int n = container == TextureContainer::Chain ? t.level_count : 1;
+    const int n = container == TextureContainer::Chain ? t.chain_level_count : 1;
     for (int l = 0; l < n; ++l) {
       int w, h;
       const std::vector<uint8_t> px = texture_u8(t, container, l, &w, &h);
@@ -82,7 +88,7 @@ double max_seam(const Mesh& mesh, const MeshColorTexture& t, TextureContainer co
     images = texture_images(t, container);
   }
   double worst = 0;
-  for (int l = 0; l < t.level_count; ++l)
+  for (int l = 0; l < container_levels(t, container); ++l)
     worst = std::max(worst, texture_seam_error(mesh, t, images.data(), images.size(), container, l, 4, 2, u8));
   return worst;
 }
@@ -90,7 +96,7 @@ double max_seam(const Mesh& mesh, const MeshColorTexture& t, TextureContainer co
 int max_claims(const Mesh& mesh, const MeshColorTexture& t) {
   int worst = 0;
   for (TextureContainer c : {TextureContainer::Chain, TextureContainer::Atlas, TextureContainer::Base})
-    for (int l = 0; l < (c == TextureContainer::Base ? 1 : t.level_count); ++l) {
+    for (int l = 0; l < container_levels(t, c); ++l) {
       const std::vector<int32_t> n = texture_claims(mesh, t, c, l);
       worst = std::max(worst, *std::max_element(n.begin(), n.end()));
     }
@@ -103,7 +109,7 @@ size_t foreign_taps(const Mesh& mesh, const MeshColorTexture& t, TextureContaine
   std::mt19937 rng(7);
   std::uniform_real_distribution<double> u(0.0, 1.0);
   size_t bad = 0;
-  for (int l = 0; l < t.level_count; ++l) {
+  for (int l = 0; l < container_levels(t, container); ++l) {
     std::vector<int32_t> owner;
     texture_claims(mesh, t, container, l, &owner);
     int W, H, ox, oy;
@@ -123,8 +129,10 @@ size_t foreign_taps(const Mesh& mesh, const MeshColorTexture& t, TextureContaine
           px = py = 0;
           for (int k = 0; k < 4; ++k) px += w[k] * us[2 * k], py += w[k] * us[2 * k + 1];
         }
-        px = px / (1 << l) + t.face_ud[2 * f] + ox - 0.5;
-        py = py / (1 << l) + t.face_ud[2 * f + 1] + oy - 0.5;
+        // u_s / 2^min(l, r_f) + u_d: a block stops shrinking at vertex colors (level r_f).
+        const int lf = std::min<int>(l, t.layout_r[f]);
+        px = px / (1 << lf) + t.face_ud[2 * f] + ox - 0.5;
+        py = py / (1 << lf) + t.face_ud[2 * f + 1] + oy - 0.5;
         const int64_t x0 = int64_t(std::floor(px)), y0 = int64_t(std::floor(py));
         for (int64_t dy = 0; dy < 2; ++dy)
           for (int64_t dx = 0; dx < 2; ++dx) {
@@ -308,16 +316,20 @@ TEST(Texture, MixedResolutions) {
   std::vector<uint8_t> r(mesh.face_count());
   for (size_t f = 0; f < r.size(); ++f) r[f] = uint8_t(1 + (f * 7 + f / 5) % 4);
   const MeshColors c = random_colors(mesh, r, 4);
-  // Default levels: down to the coarsest face (r = 1).
+  // Default levels: down to the finest face's vertex colors (max r = 4); the coarser faces keep
+  // their blocks past their own vertex-color level.
   MeshColorTexture t = pack_texture(mesh, c, TextureOptions{});
-  EXPECT_EQ(t.level_count, 2);
+  EXPECT_EQ(t.level_count, 5);
+  EXPECT_EQ(t.chain_level_count, 5);
   check_all(mesh, t);
-  // More levels: coarser faces laid out larger, still exact and seam-free.
-  TextureOptions o;
-  o.max_level = 3;
-  MeshColorTexture t3 = pack_texture(mesh, c, o);
-  EXPECT_EQ(t3.level_count, 4);
-  check_all(mesh, t3);
+  // Fewer levels; or more: smoothed vertex colors in the same (no longer shrinking) blocks.
+  for (int L : {2, 6}) {
+    TextureOptions o;
+    o.max_level = L;
+    MeshColorTexture tl = pack_texture(mesh, c, o);
+    EXPECT_EQ(tl.level_count, L + 1);
+    check_all(mesh, tl);
+  }
 }
 
 TEST(Texture, UnpairableTriangles) {
