@@ -78,9 +78,13 @@ def lattice_queries(mesh, colors):
     return np.array(faces, np.uint32), np.array(coords, np.float32)
 
 
+def container_levels(mct, container):
+    return mct.chain_levels if container == "chain" else mct.levels
+
+
 def exactness(mct, container):
     worst = 0.0
-    for lvl in range(mct.levels):
+    for lvl in range(container_levels(mct, container)):
         colors = mct.level_colors(lvl)
         faces, coords = lattice_queries(mct.mesh, colors)
         want = colors.evaluate(faces, coords, "linear")  # section 2, the ground truth
@@ -90,7 +94,7 @@ def exactness(mct, container):
 
 
 def max_seam(mct, container, u8=False):
-    return max(mct.seam_error(lvl, container, u8=u8) for lvl in range(mct.levels))
+    return max(mct.seam_error(lvl, container, u8=u8) for lvl in range(container_levels(mct, container)))
 
 
 def check_all(mct):
@@ -126,12 +130,22 @@ def test_mixed_resolutions_default_and_extra_levels():
     r = 1 + (np.arange(mesh.face_count) * 7 + np.arange(mesh.face_count) // 5) % 4
     colors = random_colors(mesh, r, seed=2)
     mct = mc.pack(mesh, colors)
-    assert mct.levels == 2  # down to the coarsest face's vertex colors
+    assert mct.levels == 5 == mct.chain_levels  # down to the finest face's vertex colors
+    assert np.array_equal(mct.layout_r, r)      # every face's block at its own resolution
     check_all(mct)
-    deeper = mc.pack(mesh, colors, max_level=3)
-    assert deeper.levels == 4
-    assert np.all(deeper.layout_r >= 3)
+    # Corner positions: a block shrinks until its own vertex-color level, then stays put.
+    for lvl in range(mct.levels):
+        p = mct.corner_position(lvl, "atlas")
+        first = np.asarray(mesh.face_first)
+        f = np.repeat(np.arange(mesh.face_count), np.diff(first))
+        want = mct.corner_us / (2.0 ** np.minimum(lvl, r[f]))[:, None] + mct.face_ud[f] + mct.atlas_offsets[lvl]
+        assert np.array_equal(p, want)
+    deeper = mc.pack(mesh, colors, max_level=6)  # past every face's vertex colors
+    assert deeper.levels == 7
     check_all(deeper)
+    fewer = mc.pack(mesh, colors, max_level=1)
+    assert fewer.levels == 2
+    check_all(fewer)
 
 
 def test_unpairable_triangles():
@@ -329,7 +343,7 @@ def test_models_pairing_seams_and_footprints(name):
     # boundary interpolates a coarser edge; saturated colors force the 8-bit adjustment.
     r = 2 + (np.arange(mesh.face_count) * 2654435761 % 7 < 3)
     mct = mc.pack(mesh, random_colors(mesh, r, seed=14, saturated=True))
-    assert mct.levels == 3
+    assert mct.levels == 4
     assert mct.stats.unresolved_extras == 0
     for container in ("chain", "atlas"):
         assert max_seam(mct, container) <= 1e-5
@@ -347,3 +361,35 @@ def test_files_hold_no_clock_so_the_same_texture_gives_the_same_bytes(tmp_path):
     second = mct.write(tmp_path / "b")
     for p, q in zip(first, second):
         assert open(p, "rb").read() == open(q, "rb").read(), os.path.basename(p)
+
+
+MODELS = {"spot": ("spot/spot_triangulated.obj", "spot/spot_texture.png"),
+          "blub-tris": ("blub/blub_triangulated.obj", "blub/blub_texture.png"),
+          "blub-quads": ("blub/blub_quadrangulated.obj", "blub/blub_texture.png")}
+
+
+@pytest.mark.parametrize("name", list(MODELS))
+@pytest.mark.parametrize("policy", ["density", "mixed"])
+def test_full_mip_chain_on_the_models(name, policy):
+    """Issue 14: at the density policy (and at mixed fixed levels r = 0..4) the texture holds every
+    level down to L = max r_f, where every face is at vertex colors, although the coarsest face is
+    there from level r_min on; the seam bounds hold at every level of both containers, float and
+    8-bit; the atlas at density keeps >= 70% of its texels unique samples."""
+    obj, png = MODELS[name]
+    mesh = load_model(obj)
+    if policy == "density":
+        colors = mc.sample(mesh, [mc.Image.read(str(DATA / png))], method="area", resolution="density")
+    else:
+        rng = np.random.default_rng(14)
+        colors = random_colors(mesh, rng.integers(0, 5, mesh.face_count), seed=15)
+    mct = mc.pack(mesh, colors)
+    r = np.asarray(mct.r)
+    assert r.min() < r.max()  # the case that used to leave fewer levels
+    assert mct.levels == int(r.max()) + 1
+    assert 1 <= mct.chain_levels <= mct.levels
+    for container in ("chain", "atlas"):
+        for lvl in range(container_levels(mct, container)):
+            assert mct.seam_error(lvl, container, points_per_segment=2) <= 1e-5, (container, lvl)
+            assert mct.seam_error(lvl, container, u8=True, points_per_segment=2) <= 1 / 255, (container, lvl)
+    if policy == "density":
+        assert mct.stats.texel_efficiency_atlas >= 0.70, mct.stats.texel_efficiency_atlas
