@@ -99,7 +99,9 @@ def test_pipeline_and_shader_twin_match_core_sampler():
     ud = res.u_d[faces]
     atlas_up = res.atlas[::-1].astype(np.float64)  # bottom row first, as the GPU texture
     offs = np.array(res.atlas_offsets, np.float64)
-    ours = reference.trilinear(atlas_up, q, ud, offs, lod)
+    # spot at density: r_f 2..7, so most faces stop shrinking before the last level
+    assert mct.levels == int(res.face_r.max()) + 1 and np.array_equal(res.block_r, res.face_r)
+    ours = reference.trilinear(atlas_up, q, ud, offs, lod, block_r=res.block_r[faces])
     core = mct.sample(faces, b.astype(np.float32), lod.astype(np.float32), filter="trilinear", container="atlas")
     assert np.abs(ours - core).max() < 1e-4
     ours0 = reference.bilinear(atlas_up, reference.level_pos(q, ud, offs, 0))

@@ -3,7 +3,8 @@ custom GPU shader (``gpu.shader.create_from_info``; no ``bgl``).
 
 Filtering is done in the shader with ``texelFetch`` so it is exactly what the CPU reference
 sampler does: nearest and bilinear on level 0, trilinear with 4D coordinates on the mip atlas
-(position at level l = u_s / 2^l + u_d + atlas offset of l, texel centres at +0.5, level from the
+(position at level l = u_s / 2^min(l, r_f) + u_d + atlas offset of l, r_f the face's block
+resolution: a block stops shrinking at vertex colors; texel centres at +0.5, level from the
 screen-space derivatives of u_s), plus debug views: per-face r, chosen mip level, face edges.
 Draws only in a GUI session (the gpu module does not work in ``blender -b``).
 """
@@ -27,6 +28,7 @@ void main()
   v_us = us;
   v_ud = ud;
   v_r = r;
+  v_block_r = block_r;
   v_bary = bary;
   gl_Position = modelViewProjection * vec4(pos, 1.0);
   gl_Position.z -= 4e-5 * gl_Position.w;
@@ -53,7 +55,9 @@ vec4 mc_bilinear(vec2 p)
 vec2 level_pos(int l)
 {
   vec4 off = texelFetch(offsets, ivec2(l, 0), 0);
-  return v_us / exp2(float(l)) + v_ud * off.z + off.xy;
+  /* a block shrinks until its face is at vertex colors (level r_f), then keeps its size */
+  int lf = min(l, int(floor(v_block_r + 0.5)));
+  return v_us / exp2(float(lf)) + v_ud * off.z + off.xy;
 }
 vec3 ramp(float t)
 {
@@ -107,6 +111,7 @@ def _create_shader():
             iface.smooth('VEC2', "v_us")
             iface.smooth('VEC2', "v_ud")
             iface.smooth('FLOAT', "v_r")
+            iface.smooth('FLOAT', "v_block_r")
             iface.smooth('VEC3', "v_bary")
             info = gpu.types.GPUShaderCreateInfo()
             info.push_constant('MAT4', "modelViewProjection")
@@ -120,6 +125,7 @@ def _create_shader():
             info.vertex_in(2, 'VEC2', "ud")
             info.vertex_in(3, 'FLOAT', "r")
             info.vertex_in(4, 'VEC3', "bary")
+            info.vertex_in(5, 'FLOAT', "block_r")
             info.vertex_out(iface)
             info.fragment_out(0, 'VEC4', "fragColor")
             if use_fb_space:
@@ -189,9 +195,17 @@ def preview_arrays(obj):
         rr = np.empty(len(me.polygons), np.int32)
         me.attributes["mc_r"].data.foreach_get("value", rr)
         r = rr[poly].repeat(3).astype(np.float32)
+    # The level where each face's block stops shrinking (u_s / 2^min(l, block_r) + u_d). Objects
+    # converted before blocks kept their size have no attribute: their layout shrinks every block
+    # at every stored level, which a large block_r reproduces.
+    block_r = np.full(n * 3, 64.0, np.float32)
+    if "mc_block_r" in me.attributes:
+        br = np.empty(len(me.polygons), np.int32)
+        me.attributes["mc_block_r"].data.foreach_get("value", br)
+        block_r = br[poly].repeat(3).astype(np.float32)
     bary = np.tile(np.eye(3, dtype=np.float32), (n, 1))
     return dict(pos=pos, us=np.ascontiguousarray(us, np.float32), ud=np.ascontiguousarray(ud, np.float32),
-                r=r, bary=bary, offsets=offsets, ud_scale=ud_scale, image=tex_img)
+                r=r, block_r=block_r, bary=bary, offsets=offsets, ud_scale=ud_scale, image=tex_img)
 
 
 def _entry(obj):
@@ -204,7 +218,7 @@ def _entry(obj):
         return e
     a = preview_arrays(obj)
     sh = shader()
-    batch = batch_for_shader(sh, 'TRIS', {k: a[k] for k in ("pos", "us", "ud", "r", "bary")})
+    batch = batch_for_shader(sh, 'TRIS', {k: a[k] for k in ("pos", "us", "ud", "r", "bary", "block_r")})
     offs = a["offsets"]
     nlev = len(offs)
     buf = np.zeros((nlev, 4), np.float32)

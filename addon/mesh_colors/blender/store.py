@@ -155,6 +155,7 @@ def store(obj, ex, result, digest, settings):
     _set_attr(me, "mc_u_s", 'FLOAT_VECTOR', 'CORNER', us3)
     _set_attr(me, "mc_u_d", 'FLOAT2', 'FACE', result.u_d)
     _set_attr(me, "mc_r", 'INT', 'FACE', result.face_r.astype(np.int32))
+    _set_attr(me, "mc_block_r", 'INT', 'FACE', result.block_r.astype(np.int32))
     converted = []
     prev_links = json.loads(prev.get("links", "[]")) if prev is not None else []
     links = prev_links or [slot.link for slot in obj.material_slots]

@@ -104,6 +104,7 @@ class Result:
     u_s: np.ndarray              # (C,2) per corner, level-0 texels
     u_d: np.ndarray              # (F,2) per face
     face_r: np.ndarray           # (F,) int32 level of each face's colors
+    block_r: np.ndarray          # (F,) int32 block resolution log2: position u_s/2^min(l, block_r) + u_d
     samples: np.ndarray          # (N,4) float32 the sampled mesh colors (what export packs again)
     figures: dict = field(default_factory=dict)
     texture: object = None       # the meshcolors.MCT (tests compare against its sampler)
@@ -135,6 +136,7 @@ def convert(mesh_data, images, settings, progress=None):
                   level_sizes=[tuple(int(x) for x in o) for o in mct.level_sizes],
                   u_s=np.ascontiguousarray(mct.corner_us), u_d=np.ascontiguousarray(mct.face_ud),
                   face_r=np.asarray(conv.colors.face_r).astype(np.int32),
+                  block_r=np.asarray(mct.layout_r).astype(np.int32),
                   samples=np.array(conv.colors.colors, np.float32), figures=figures, texture=mct)
 
 

@@ -29,12 +29,14 @@ def bilinear(img, p):
     return a * (1 - fy) + b * fy
 
 
-def level_pos(us, ud, offsets, level, ud_scale=1.0):
+def level_pos(us, ud, offsets, level, ud_scale=1.0, block_r=None):
+    """u_s / 2^min(level, block_r) + u_d * ud_scale + the level's offset (block_r None: no clamp)."""
     off = np.asarray(offsets, np.float64)[level]
-    return np.asarray(us, np.float64) / (2.0 ** level) + np.asarray(ud, np.float64) * ud_scale + off
+    lf = level if block_r is None else np.minimum(level, np.asarray(block_r, np.float64))[:, None]
+    return np.asarray(us, np.float64) / (2.0 ** lf) + np.asarray(ud, np.float64) * ud_scale + off
 
 
-def trilinear(img, us, ud, offsets, lod, ud_scale=1.0):
+def trilinear(img, us, ud, offsets, lod, ud_scale=1.0, block_r=None):
     n = len(offsets)
     lod = np.clip(np.asarray(lod, np.float64), 0.0, n - 1)
     l0 = np.floor(lod).astype(int)
@@ -43,10 +45,12 @@ def trilinear(img, us, ud, offsets, lod, ud_scale=1.0):
     out = np.zeros((len(lod), img.shape[2]))
     for l in np.unique(np.concatenate([l0, l1])):
         m0, m1 = l0 == l, l1 == l
+        br0 = None if block_r is None else np.asarray(block_r)[m0]
+        br1 = None if block_r is None else np.asarray(block_r)[m1]
         if m0.any():
-            out[m0] += (1 - t[m0]) * bilinear(img, level_pos(us[m0], ud[m0], offsets, l, ud_scale))
+            out[m0] += (1 - t[m0]) * bilinear(img, level_pos(us[m0], ud[m0], offsets, l, ud_scale, br0))
         if m1.any():
-            out[m1] += t[m1] * bilinear(img, level_pos(us[m1], ud[m1], offsets, l, ud_scale))
+            out[m1] += t[m1] * bilinear(img, level_pos(us[m1], ud[m1], offsets, l, ud_scale, br1))
     return out
 
 
