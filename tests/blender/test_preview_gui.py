@@ -20,7 +20,7 @@ def gui(tmp_path_factory):
                             gui=True, timeout=180)
     res["dir"] = str(d)
     res["log"] = proc.stdout + proc.stderr
-    print("\npreview:", res["diff"], res["agreement"], res["lod"])
+    print("\npreview:", res["diff"], res["agreement"], res["lod"], res.get("lod_far"), res.get("levels"))
     return res
 
 
@@ -52,6 +52,19 @@ def test_trilinear_matches_reference(gui):
     assert a["within_2"] >= 0.9 and a["median"] <= 1.0, a
     if gui["lod"]["max"] > 1.0 and gui.get("levels", 1) > 1:
         assert gui["diff"]["BILINEAR-TRILINEAR"] > 0.02
+
+
+def test_far_view_picks_coarser_levels(gui):
+    """Issue 14: spot at the density policy (r_f 2..7) has the full chain, 8 levels, not the 3 that
+    stopped at the smallest r_f; seen 12 times farther away the trilinear mode filters levels past
+    the old last one, and the drawn pixels still agree with the numpy twin of the shader."""
+    assert gui["levels"] >= 6, gui["levels"]
+    near, far = gui["lod"], gui["lod_far"]
+    assert far["mean"] >= near["mean"] + 2.0, (near, far)
+    assert far["max"] > 3.0, far                     # beyond L = min r_f = 2 of the old layout
+    assert gui["diff"]["MIP_LEVEL-MIP_LEVEL_FAR"] > 1.0
+    a = gui["agreement"]["TRILINEAR_FAR"]
+    assert gui["pixels_checked_far"] > 100 and a["within_2"] >= 0.85 and a["median"] <= 1.0, a
 
 
 @pytest.fixture(scope="module")

@@ -18,6 +18,9 @@ import shader_reference as ref  # noqa: E402 (the shader's numpy twin, beside th
 OBJ = ARGS[1]
 SHOTS = ARGS[2]
 MODES = ["NEAREST", "BILINEAR", "TRILINEAR", "FACE_R", "MIP_LEVEL", "SEAMS"]
+# Then the far view (the view distance FAR times larger): trilinear must pick coarser levels.
+FAR = 12.0
+CAPTURES = [(m, m, False) for m in MODES] + [("TRILINEAR_FAR", "TRILINEAR", True), ("MIP_LEVEL_FAR", "MIP_LEVEL", True)]
 captured = {}
 state = {"step": 0, "want": None, "frames": 0}
 
@@ -68,6 +71,7 @@ def predictions(region, rv3d, obj, step=7):
     pos = a["pos"].reshape(n, 3, 3)
     us = a["us"].reshape(n, 3, 2)
     ud = a["ud"].reshape(n, 3, 2)[:, 0]
+    block_r = a["block_r"].reshape(n, 3)[:, 0]
     inv = obj.matrix_world.inverted()
     img = store.image_pixels(a["image"])[::-1].astype(np.float64)  # bottom row first, like the GPU texture
 
@@ -101,7 +105,7 @@ def predictions(region, rv3d, obj, step=7):
                 _, ux = us_at(t, px + 1, py)
                 _, uy = us_at(t, px, py + 1)
                 rho = max(np.linalg.norm(ux - u), np.linalg.norm(uy - u))
-                rows.append((x, y, t, u[0], u[1], ud[t, 0], ud[t, 1], rho))
+                rows.append((x, y, t, u[0], u[1], ud[t, 0], ud[t, 1], rho, block_r[t]))
                 break
     rows = np.array(rows, np.float64)
     xs, ys = rows[:, 0].astype(int), rows[:, 1].astype(int)
@@ -111,10 +115,11 @@ def predictions(region, rv3d, obj, step=7):
     offs = a["offsets"]
     s = a["ud_scale"]
     RESULT["levels"] = int(len(offs))
+    block_r = rows[:, 8]
     pred = {
         "NEAREST": ref.display(ref.nearest(img, ref.level_pos(u, udd, offs, 0, s))),
         "BILINEAR": ref.display(ref.bilinear(img, ref.level_pos(u, udd, offs, 0, s))),
-        "TRILINEAR": ref.display(ref.trilinear(img, u, udd, offs, lod, s)),
+        "TRILINEAR": ref.display(ref.trilinear(img, u, udd, offs, lod, s, block_r)),
     }
     return xs, ys, pred, lod
 
@@ -144,18 +149,27 @@ def tick():
             state["step"] = 1
             return 0.5
         k = st - 1
-        if k < len(MODES):
-            mode = MODES[k]
-            if state["want"] is None and mode not in captured:
-                bpy.context.scene.mesh_colors.preview_mode = mode  # the update callback redraws
-                state["want"] = mode
+        if k < len(CAPTURES):
+            name, mode, far = CAPTURES[k]
+            rv3d = area.spaces[0].region_3d
+            if "near_distance" not in state:
+                state["near_distance"] = rv3d.view_distance
+            want_d = state["near_distance"] * (FAR if far else 1.0)
+            if abs(rv3d.view_distance - want_d) > 1e-6:
+                rv3d.view_distance = want_d
                 area.tag_redraw()
                 return 0.3
-            if mode in captured:
+            if state["want"] is None and name not in captured:
+                bpy.context.scene.mesh_colors.preview_mode = mode  # the update callback redraws
+                state["want"] = name
+                area.tag_redraw()
+                return 0.3
+            if name in captured:
                 state["step"] += 1
                 return 0.05
             area.tag_redraw()
             return 0.2
+        area.spaces[0].region_3d.view_distance = state["near_distance"]
         # all captured: off image, compare
         bpy.ops.mesh_colors.preview(action='STOP')
         state["want"] = "OFF"
@@ -198,8 +212,20 @@ def analyse(region, rv3d):
     xs, ys, pred, lod = predictions(region, rv3d, obj)
     RESULT["pixels_checked"] = int(len(xs))
     RESULT["lod"] = {"min": float(lod.min()), "max": float(lod.max()), "mean": float(lod.mean())}
+    # The far view, predicted from the same geometry seen FAR times farther away.
+    near = rv3d.view_distance
+    rv3d.view_distance = near * FAR
+    rv3d.update()
+    fxs, fys, fpred, flod = predictions(region, rv3d, obj, step=2)
+    rv3d.view_distance = near
+    rv3d.update()
+    RESULT["pixels_checked_far"] = int(len(fxs))
+    RESULT["lod_far"] = {"min": float(flod.min()), "max": float(flod.max()), "mean": float(flod.mean()),
+                         "histogram": np.bincount(np.clip(np.floor(flod), 0, 64).astype(int)).tolist()}
+    RESULT["diff"]["MIP_LEVEL-MIP_LEVEL_FAR"] = float(np.abs(c["MIP_LEVEL"] - c["MIP_LEVEL_FAR"]).mean())
     RESULT["agreement"] = {}
-    for m, p in pred.items():
+    checks = [(m, p, xs, ys) for m, p in pred.items()] + [("TRILINEAR_FAR", fpred["TRILINEAR"], fxs, fys)]
+    for m, p, xs, ys in checks:
         got = c[m][ys, xs] / 255.0
         e = np.abs(got - p).max(axis=1) * 255.0
         RESULT.setdefault("samples", {})[m] = [[int(xs[i]), int(ys[i])] + list(np.round(got[i] * 255, 1)) + list(np.round(p[i] * 255, 1)) for i in range(0, len(xs), max(1, len(xs) // 8))]
