@@ -1,6 +1,8 @@
 """Mip chains of the mesh color texture (issue 14): per model and resolution policy, the levels
 L against max r_f, texel efficiency (level 0, chain, atlas) and the seam error at every level in
-both containers, float (linear) and 8-bit (sRGB code scale).
+both containers, float (linear) and 8-bit (sRGB code scale). Baseline in the same run: the same
+colors packed with max_level = min r_f, the levels the texture held before blocks kept their
+size past vertex colors (the chain then stopped at the coarsest face).
 
     PYTHONPATH=python /usr/bin/python3 bench/mips.py [--quick] [--json out.json]
 """
@@ -67,10 +69,20 @@ def main():
             sec = time.perf_counter() - t0
             m = measure(mct)
             m["pack_seconds"] = sec
+            t0 = time.perf_counter()
+            base = mc.pack(mesh, colors, max_level=int(np.min(colors.face_r)))
+            base_sec = time.perf_counter() - t0
+            m["baseline"] = {"levels": base.levels, "eff_level0": base.stats.texel_efficiency,
+                             "eff_chain": base.stats.texel_efficiency_chain,
+                             "eff_atlas": base.stats.texel_efficiency_atlas, "pack_seconds": base_sec}
             results[f"{name}/{policy}"] = m
             print(f"{name:10s} {policy:8s} levels {m['levels']} chain {m['chain_levels']} (r {m['r_min']}..{m['r_max']}) "
                   f"eff level0 {m['eff_level0']:.1%} chain {m['eff_chain']:.1%} atlas {m['eff_atlas']:.1%} "
                   f"chain size {m['chain']} atlas size {m['atlas']} pack {sec:.2f} s")
+            b = m["baseline"]
+            print(f"{'':10s} {'baseline':8s} levels {b['levels']} (max_level = min r_f) eff level0 "
+                  f"{b['eff_level0']:.1%} chain {b['eff_chain']:.1%} atlas {b['eff_atlas']:.1%} "
+                  f"pack {b['pack_seconds']:.2f} s")
             for l, s in enumerate(m["seam"]):
                 print(f"    level {l}: seam chain {s['chain_float']:.2e} / {s['chain_u8'] * 255:.3f} code, "
                       f"atlas {s['atlas_float']:.2e} / {s['atlas_u8'] * 255:.3f} code")
