@@ -59,7 +59,7 @@ def main():
                 mct = mc.pack(mesh, colors, threads=args.threads)
                 times.append(time.perf_counter() - t0)
             s = mct.stats
-            seam_float = max(mct.seam_error(lvl, "chain", threads=args.threads) for lvl in range(mct.levels))
+            seam_float = max(mct.seam_error(lvl, "chain", threads=args.threads) for lvl in range(mct.chain_levels))
             seam_u8 = max(mct.seam_error(lvl, "atlas", u8=True, threads=args.threads) for lvl in range(mct.levels))
             # The texture's bilinear filter against the mesh colors' own (piecewise linear on the
             # lattice, SPEC 2) at random surface points, level 0, on the 8-bit scale (linear x 255).

@@ -43,7 +43,7 @@ class Conversion:
         aw, ah = self.texture.atlas_size
         f = {"samples": int(self.colors.sample_count), "faces": int(self.colors.mesh.input_face_count),
              "r_min": int(r.min()), "r_max": int(r.max()), "r_mean": float(r.mean()),
-             "mct_levels": self.texture.levels, "mct_width": w, "mct_height": h,
+             "mct_levels": self.texture.levels, "mct_chain_levels": self.texture.chain_levels, "mct_width": w, "mct_height": h,
              "mct_atlas_width": int(aw), "mct_atlas_height": int(ah), "mct_blocks": self.texture.block_count}
         if self.error is not None:
             f.update(error_rmse=self.error.rmse, error_psnr=self.error.psnr, error_max=self.error.max_abs)

@@ -6,8 +6,9 @@ What a converted object gets:
   sampled mesh colors themselves, float32 RGBA, one sample per texel in storage order, packed:
   what export packs again, so files do not depend on anything kept in memory);
 - UV map "MeshColors" (level-0 UVs), corner attribute "mc_u_s" (a 3D vector (u_s, 0): a 2D
-  corner attribute would be a UV map), face attributes "mc_u_d" and "mc_r" (4D coordinates and
-  per-face resolution);
+  corner attribute would be a UV map), face attributes "mc_u_d", "mc_r" and "mc_block_r" (4D
+  coordinates, per-face resolution of the colors, and of the block: position in level l is
+  u_s / 2^min(l, mc_block_r) + u_d);
 - per material slot with a converted image: a copy of the original material, its base-color Image
   Texture switched to the MCT image, Linear interpolation, Extend, UV map "MeshColors". The slot is
   switched to an object-linked material, so the mesh's own material list (and the original
