@@ -135,33 +135,40 @@ void pack_groups(std::vector<Block>& blocks, int L, double first, bool coarse_fi
       bool top;
       int64_t row_width, os, od;
     };
-    std::vector<Option> options;
+    // (side, row width) candidates; each is shelf-packed once, then tried at every origin.
+    std::vector<std::pair<bool, int64_t>> shapes;
     if (!placed_any) {
-      options.push_back({true, std::max<int64_t>(widest, int64_t(std::ceil(std::sqrt(area) * first))), 0, 0});
+      shapes.push_back({true, std::max<int64_t>(widest, int64_t(std::ceil(std::sqrt(area) * first)))});
     } else {
-      std::vector<int64_t> widths;
-      for (double m : {0.5, 1.0, 2.0}) widths.push_back(std::max<int64_t>(widest, int64_t(std::ceil(q.w[0] * m))));
-      widths.push_back(std::max<int64_t>(widest, int64_t(std::ceil(std::sqrt(area)))));
-      const auto top = origins(q.h, r), right = origins(q.w, r);
-      for (int64_t w : widths)
-        for (const auto& o : top) options.push_back({true, w, o.first, o.second});
+      for (double m : {0.5, 1.0, 2.0}) shapes.push_back({true, std::max<int64_t>(widest, int64_t(std::ceil(q.w[0] * m)))});
+      shapes.push_back({true, std::max<int64_t>(widest, int64_t(std::ceil(std::sqrt(area))))});
       for (double m : {0.5, 1.0, 2.0}) {
         // To the right, about m times as tall as what is placed: rows of (S + 1) texels.
         const double rows = std::max(1.0, std::floor(q.h[0] * m / double(S + 1)));
-        const int64_t w = std::max<int64_t>(widest, int64_t(std::ceil(area / (S + 1) / rows)) + widest);
-        for (const auto& o : right) options.push_back({false, w, o.first, o.second});
+        shapes.push_back({false, std::max<int64_t>(widest, int64_t(std::ceil(area / (S + 1) / rows)) + widest)});
       }
     }
+    const std::vector<std::pair<int64_t, int64_t>> top = placed_any ? origins(q.h, r) : std::vector<std::pair<int64_t, int64_t>>{{0, 0}};
+    const std::vector<std::pair<int64_t, int64_t>> right = placed_any ? origins(q.w, r) : top;
     double best_cost = -1;
     Option best{};
     Extents best_q(L);
-    for (const Option& op : options) {
-      shelf(blocks, begin, end, op.row_width);
-      Extents e = q;
-      for (size_t k = begin; k < end; ++k)
-        e.add(blocks[k], op.top ? 0 : op.os, op.top ? 0 : op.od, op.top ? op.os : 0, op.top ? op.od : 0);
-      const double c = e.cost();
-      if (best_cost < 0 || c < best_cost) best_cost = c, best = op, best_q = e;
+    for (const auto& [is_top, row_width] : shapes) {
+      shelf(blocks, begin, end, row_width);
+      // The group's extents at its own origin: at an origin (O_s, O_d) every far edge moves by
+      // O_s >> min(l, r) + O_d exactly (O_s and u_s are multiples of 2^r).
+      Extents local(L);
+      for (size_t k = begin; k < end; ++k) local.add(blocks[k], 0, 0, 0, 0);
+      for (const auto& [os, od] : is_top ? top : right) {
+        Extents e = q;
+        for (int l = 0; l <= L; ++l) {
+          const int64_t shift = (os >> std::min(l, r)) + od;
+          e.w[l] = std::max(e.w[l], local.w[l] + (is_top ? 0 : shift));
+          e.h[l] = std::max(e.h[l], local.h[l] + (is_top ? shift : 0));
+        }
+        const double c = e.cost();
+        if (best_cost < 0 || c < best_cost) best_cost = c, best = {is_top, row_width, os, od}, best_q = e;
+      }
     }
     shelf(blocks, begin, end, best.row_width);
     for (size_t k = begin; k < end; ++k) {
