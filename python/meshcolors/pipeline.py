@@ -19,7 +19,8 @@ from ._options import options_with
 from .texture import MCT, pack
 
 # Share of the progress range each stage reports in (sampling dominates: measured on spot at the
-# density policy, sample 0.40 s, texture_error 0.03 s, pack 0.06 s).
+# density policy, sample 0.40 s, texture_error 0.03 s, pack 0.06 s with the old 3-level chain;
+# the full 8-level chain of issue 14 packs in about 0.4 s, most of it the extra mip levels).
 _STAGES = (("sampling", 0.0, 0.8), ("measuring", 0.8, 0.85), ("packing", 0.85, 1.0))
 
 StageProgress = Optional[Callable[[float, str], Optional[bool]]]
