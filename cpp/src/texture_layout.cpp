@@ -4,7 +4,9 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <string>
+#include <utility>
 
 #include "texture_internal.h"
 
@@ -27,6 +29,7 @@ struct Block {
 struct Placed {
   int64_t w0 = 0, h0 = 0;  // base size
   std::vector<int64_t> w, h;
+  int chain_levels = 1;    // levels the chain holds: as many as fit max_size (at least level 0)
   int64_t chain_w = 0, chain_h = 0, atlas_w = 0, atlas_h = 0;
   std::vector<int64_t> atlas_x, atlas_y;
 };
@@ -35,12 +38,14 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-// Shelf packing, largest blocks first: a row is as tall as its first block; the next row starts
-// S_row + 1 texels higher, split into its scalable and constant parts so that every level is the
-// same packing scaled. Sums of larger powers of two keep each u_s a multiple of the block's S.
-void shelf(std::vector<Block>& blocks, int64_t row_width) {
+// Shelf packing of blocks[begin, end) (sorted largest first) relative to the origin (0, 0): a
+// row is as tall as its first block; the next row starts S_row + 1 texels higher, split into its
+// scalable and constant parts so that every level is the same packing scaled. Sums of larger
+// powers of two keep each u_s a multiple of the block's S.
+void shelf(std::vector<Block>& blocks, size_t begin, size_t end, int64_t row_width) {
   int64_t xs = 0, xd = 0, ys = 0, yd = 0, row_S = -1;
-  for (Block& b : blocks) {
+  for (size_t k = begin; k < end; ++k) {
+    Block& b = blocks[k];
     const int64_t S = int64_t(1) << b.r;
     if (row_S >= 0 && xs + xd + S + b.cw() > row_width && xs + xd > 0) {
       ys += row_S;
@@ -55,33 +60,193 @@ void shelf(std::vector<Block>& blocks, int64_t row_width) {
   }
 }
 
-Placed measure(const std::vector<Block>& blocks, int L) {
+// Extent of a set of blocks at every level 0..L (texels of that level).
+struct Extents {
+  std::vector<int64_t> w, h;
+  explicit Extents(int L) : w(L + 1, 0), h(L + 1, 0) {}
+  void add(const Block& b, int64_t ox_s, int64_t ox_d, int64_t oy_s, int64_t oy_d) {
+    for (size_t l = 0; l < w.size(); ++l) {
+      const int lb = std::min<int>(int(l), b.r);
+      const int64_t S = (int64_t(1) << b.r) >> lb;
+      w[l] = std::max(w[l], ((ox_s + b.xs) >> lb) + ox_d + b.xd + S + b.cw());
+      h[l] = std::max(h[l], ((oy_s + b.ys) >> lb) + oy_d + b.yd + S + 1);
+    }
+  }
+  double cost() const {
+    double c = 0;
+    for (size_t l = 0; l < w.size(); ++l) c += double(w[l]) * double(h[l]);
+    return c;
+  }
+};
+
+// Origin O(l) = O_s / 2^min(l, r) + O_d (O_s a multiple of 2^r) for a group of blocks of
+// resolution r placed past the far edge E(l) of what is placed already: O(l) >= E(l) at every
+// level, so nothing overlaps at any level. Candidates are tight at level 0 and one other level j
+// (O_s (1 - 2^-min(j, r)) = E(0) - E(j)); O_d is then the least that clears every level.
+std::vector<std::pair<int64_t, int64_t>> origins(const std::vector<int64_t>& E, int r) {
+  const int L = int(E.size()) - 1;
+  const int64_t unit = int64_t(1) << r;
+  std::vector<int64_t> scal{0};
+  for (int j = 1; j <= L; ++j) {
+    const int lj = std::min(j, r);
+    if (lj == 0) continue;
+    const double os = double(E[0] - E[j]) / (1.0 - std::ldexp(1.0, -lj));
+    scal.push_back(int64_t(std::floor(os / unit)) * unit);
+    scal.push_back(int64_t(std::ceil(os / unit)) * unit);
+  }
+  std::sort(scal.begin(), scal.end());
+  scal.erase(std::unique(scal.begin(), scal.end()), scal.end());
+  std::vector<std::pair<int64_t, int64_t>> out;
+  for (int64_t os : scal) {
+    if (os < 0) continue;
+    int64_t od = std::numeric_limits<int64_t>::min();
+    for (int l = 0; l <= L; ++l) od = std::max(od, E[l] - (os >> std::min(l, r)));
+    out.push_back({os, od});
+  }
+  return out;
+}
+
+// Level-aware packing (SPEC 5: faces at their coarsest lattice keep their block while the others
+// shrink). Blocks of one resolution r form a group, shelf-packed on its own (every block in it
+// shrinks alike, so it stays a shelf at every level). Groups are placed one after the other, in
+// decreasing r or in increasing r (`coarse_first`), each to the right of or above the bounding
+// boxes of all levels of what is placed, at an origin from origins(): no two blocks overlap at
+// any level, and u_s stays a multiple of the block's S. Each group's side, row width and origin
+// are the candidates' cheapest by the summed bounding-box areas of all levels; `first` scales the
+// first group's row width (the caller tries several).
+void pack_groups(std::vector<Block>& blocks, int L, double first, bool coarse_first) {
+  std::vector<std::pair<size_t, size_t>> groups;
+  for (size_t begin = 0; begin < blocks.size();) {
+    size_t end = begin;
+    while (end < blocks.size() && blocks[end].r == blocks[begin].r) ++end;
+    groups.push_back({begin, end});
+    begin = end;
+  }
+  if (coarse_first) std::reverse(groups.begin(), groups.end());
+  Extents q(L);
+  bool placed_any = false;
+  for (const auto& [begin, end] : groups) {
+    const int r = blocks[begin].r;
+    const int64_t S = int64_t(1) << r;
+    double area = 0;
+    for (size_t k = begin; k < end; ++k) area += double(S + blocks[k].cw()) * double(S + 1);
+    const int64_t widest = S + 4;
+    struct Option {
+      bool top;
+      int64_t row_width, os, od;
+    };
+    // (side, row width) candidates; each is shelf-packed once, then tried at every origin.
+    std::vector<std::pair<bool, int64_t>> shapes;
+    if (!placed_any) {
+      shapes.push_back({true, std::max<int64_t>(widest, int64_t(std::ceil(std::sqrt(area) * first)))});
+    } else {
+      for (double m : {0.5, 1.0, 2.0}) shapes.push_back({true, std::max<int64_t>(widest, int64_t(std::ceil(q.w[0] * m)))});
+      shapes.push_back({true, std::max<int64_t>(widest, int64_t(std::ceil(std::sqrt(area))))});
+      for (double m : {0.5, 1.0, 2.0}) {
+        // To the right, about m times as tall as what is placed: rows of (S + 1) texels.
+        const double rows = std::max(1.0, std::floor(q.h[0] * m / double(S + 1)));
+        shapes.push_back({false, std::max<int64_t>(widest, int64_t(std::ceil(area / (S + 1) / rows)) + widest)});
+      }
+    }
+    const std::vector<std::pair<int64_t, int64_t>> top = placed_any ? origins(q.h, r) : std::vector<std::pair<int64_t, int64_t>>{{0, 0}};
+    const std::vector<std::pair<int64_t, int64_t>> right = placed_any ? origins(q.w, r) : top;
+    double best_cost = -1;
+    Option best{};
+    Extents best_q(L);
+    for (const auto& [is_top, row_width] : shapes) {
+      shelf(blocks, begin, end, row_width);
+      // The group's extents at its own origin: at an origin (O_s, O_d) every far edge moves by
+      // O_s >> min(l, r) + O_d exactly (O_s and u_s are multiples of 2^r).
+      Extents local(L);
+      for (size_t k = begin; k < end; ++k) local.add(blocks[k], 0, 0, 0, 0);
+      for (const auto& [os, od] : is_top ? top : right) {
+        Extents e = q;
+        for (int l = 0; l <= L; ++l) {
+          const int64_t shift = (os >> std::min(l, r)) + od;
+          e.w[l] = std::max(e.w[l], local.w[l] + (is_top ? 0 : shift));
+          e.h[l] = std::max(e.h[l], local.h[l] + (is_top ? shift : 0));
+        }
+        const double c = e.cost();
+        if (best_cost < 0 || c < best_cost) best_cost = c, best = {is_top, row_width, os, od}, best_q = e;
+      }
+    }
+    shelf(blocks, begin, end, best.row_width);
+    for (size_t k = begin; k < end; ++k) {
+      Block& b = blocks[k];
+      if (best.top) b.ys += best.os, b.yd += best.od;
+      else b.xs += best.os, b.xd += best.od;
+    }
+    q = best_q;
+    placed_any = true;
+  }
+}
+
+// The atlas: level 0 at the bottom-left, levels 1..L packed around it bottom-left first on a
+// skyline, within a width of w0 + w_l (l = 0..L: the candidates); the smallest area wins (ties:
+// the first candidate). Levels never overlap: each sits on the skyline of those before it.
+void atlas(Placed& p, int L) {
+  double best = -1;
+  for (int c = 0; c <= L; ++c) {
+    const int64_t limit = p.w0 + (c == 0 ? 0 : p.w[c]);
+    std::vector<std::pair<int64_t, int64_t>> sky{{0, 0}};  // (x from, height) steps, x ascending
+    std::vector<int64_t> ax(L + 1, 0), ay(L + 1, 0);
+    int64_t W = 0, H = 0;
+    for (int l = 0; l <= L; ++l) {
+      int64_t bx = 0, by = -1;
+      for (size_t k = 0; k < sky.size(); ++k) {
+        const int64_t x = sky[k].first;
+        if (x + p.w[l] > limit && x > 0) break;
+        int64_t y = 0;
+        for (size_t m = k; m < sky.size() && sky[m].first < x + p.w[l]; ++m) y = std::max(y, sky[m].second);
+        if (by < 0 || y < by) bx = x, by = y;
+      }
+      ax[l] = bx, ay[l] = by;
+      W = std::max(W, bx + p.w[l]), H = std::max(H, by + p.h[l]);
+      // Raise the skyline over [bx, bx + w) to by + h.
+      const int64_t x1 = bx + p.w[l];
+      int64_t after = 0;  // height at x1 before the change
+      for (const auto& st : sky)
+        if (st.first <= x1) after = st.second;
+      std::vector<std::pair<int64_t, int64_t>> next;
+      for (const auto& st : sky)
+        if (st.first < bx) next.push_back(st);
+      next.push_back({bx, by + p.h[l]});
+      next.push_back({x1, after});
+      for (const auto& st : sky)
+        if (st.first > x1) next.push_back(st);
+      sky = std::move(next);
+    }
+    const double area = double(W) * double(H);
+    if (best < 0 || area < best) {
+      best = area;
+      p.atlas_x = ax, p.atlas_y = ay, p.atlas_w = W, p.atlas_h = H;
+    }
+  }
+}
+
+// Extents of every level 0..L of the blocks as placed, the chain (level 0 as large as every
+// level it holds needs: W >> l must hold level l) and the atlas (atlas()).
+Placed measure(const std::vector<Block>& blocks, int L, int64_t max_size) {
   Placed p;
   p.w.assign(L + 1, 0);
   p.h.assign(L + 1, 0);
   for (const Block& b : blocks)
     for (int l = 0; l <= L; ++l) {
-      const int64_t S = (int64_t(1) << b.r) >> l;
-      p.w[l] = std::max(p.w[l], (b.xs >> l) + b.xd + S + b.cw());
-      p.h[l] = std::max(p.h[l], (b.ys >> l) + b.yd + S + 1);
+      const int lb = std::min<int>(l, b.r);
+      const int64_t S = (int64_t(1) << b.r) >> lb;
+      p.w[l] = std::max(p.w[l], (b.xs >> lb) + b.xd + S + b.cw());
+      p.h[l] = std::max(p.h[l], (b.ys >> lb) + b.yd + S + 1);
     }
   p.w0 = p.w[0], p.h0 = p.h[0];
-  // A chain level is W >> l: level 0 must hold 2^l times every coarser level's blocks.
-  for (int l = 0; l <= L; ++l) {
-    p.chain_w = std::max(p.chain_w, p.w[l] << l);
-    p.chain_h = std::max(p.chain_h, p.h[l] << l);
-  }
-  p.atlas_x.assign(L + 1, 0);
-  p.atlas_y.assign(L + 1, 0);
-  int64_t column_w = 0, column_h = 0;
+  // A chain level is W >> l: level 0 must hold 2^l times every coarser level's blocks. The chain
+  // keeps the levels that fit max_size (level 0 always: the atlas is at least as large).
+  p.chain_w = p.w0, p.chain_h = p.h0, p.chain_levels = 1;
   for (int l = 1; l <= L; ++l) {
-    p.atlas_x[l] = p.w[0];
-    p.atlas_y[l] = column_h;
-    column_h += p.h[l];
-    column_w = std::max(column_w, p.w[l]);
+    const int64_t cw = std::max(p.chain_w, p.w[l] << l), ch = std::max(p.chain_h, p.h[l] << l);
+    if (std::max(cw, ch) > max_size) break;
+    p.chain_w = cw, p.chain_h = ch, p.chain_levels = l + 1;
   }
-  p.atlas_w = p.w[0] + column_w;
-  p.atlas_h = std::max(p.h[0], column_h);
+  atlas(p, L);
   return p;
 }
 
@@ -167,41 +332,34 @@ Layout make_blocks(const Mesh& mesh, const std::vector<uint8_t>& layout_r, const
   return lay;
 }
 
-// Tries row widths around the square root of the level-0 area: among those whose every image
-// fits max_size, the smallest base image, and within 1% of it the squarest chain (the chain's
-// level 0 is the image that meets max_size first).
+// Tries several row widths for the finest group (pack_groups): among the packings whose atlas
+// (the largest image: all levels) fits max_size, the smallest atlas, and within 1% of it the
+// smallest base image (level 0, the plain UV atlas).
 bool place(Layout& lay, const TextureOptions& o) {
-  double area = 0;
-  int64_t widest = 1;
-  for (const Block& b : lay.blocks) {
-    const int64_t S = int64_t(1) << b.r;
-    area += double(S + b.cw()) * double(S + 1);
-    widest = std::max(widest, S + b.cw());
-  }
-  const double side = std::sqrt(std::max(area, 1.0));
   struct Candidate {
-    int64_t w;
+    double first;
+    bool coarse_first;
     bool fits;
-    double area;
-    int64_t side;
+    double atlas, base;
   };
   std::vector<Candidate> tried;
-  for (int k = 0; k <= 30; ++k) {
-    const int64_t w = std::max<int64_t>(widest, int64_t(std::ceil(side * (0.6 + 0.03 * k))));
-    shelf(lay.blocks, w);
-    const Placed p = measure(lay.blocks, lay.L);
-    tried.push_back({w, std::max({p.chain_w, p.chain_h, p.atlas_w, p.atlas_h}) <= o.max_size,
-                     double(p.w0) * double(p.h0), std::max(p.chain_w, p.chain_h)});
+  for (int k = 0; k <= 9; ++k) {
+    const double first = 0.6 + 0.2 * (k % 5);
+    const bool coarse_first = k >= 5;
+    pack_groups(lay.blocks, lay.L, first, coarse_first);
+    const Placed p = measure(lay.blocks, lay.L, o.max_size);
+    tried.push_back({first, coarse_first, std::max(p.atlas_w, p.atlas_h) <= o.max_size, double(p.atlas_w) * double(p.atlas_h),
+                     double(p.w0) * double(p.h0)});
   }
   const bool any_fits = std::any_of(tried.begin(), tried.end(), [](const Candidate& c) { return c.fits; });
   double best_area = 0;
   for (const Candidate& c : tried)
-    if (c.fits == any_fits && (best_area == 0 || c.area < best_area)) best_area = c.area;
+    if (c.fits == any_fits && (best_area == 0 || c.atlas < best_area)) best_area = c.atlas;
   const Candidate* best = nullptr;
   for (const Candidate& c : tried)
-    if (c.fits == any_fits && c.area <= best_area * 1.01 && (!best || c.side < best->side)) best = &c;
-  shelf(lay.blocks, best->w);
-  lay.placed = measure(lay.blocks, lay.L);
+    if (c.fits == any_fits && c.atlas <= best_area * 1.01 && (!best || c.base < best->base)) best = &c;
+  pack_groups(lay.blocks, lay.L, best->first, best->coarse_first);
+  lay.placed = measure(lay.blocks, lay.L, o.max_size);
   return any_fits;
 }
 
@@ -329,41 +487,54 @@ MeshColorTexture pack_texture(const Mesh& mesh, const MeshColors& input, const T
   MeshColorTexture t;
   MeshColors colors = input;
   TextureStats st;
-  const size_t F = mesh.face_count();
   Layout lay;
+  // Blocks at the faces' own resolution (SPEC 5: a face that reaches vertex colors early keeps its
+  // block while the others shrink); L decides how many levels are stored (and which levels the
+  // packing weighs). Automatic L (max_level = -1) is max r_f, lowered while the atlas does not
+  // fit max_size before any face loses resolution.
+  int auto_cap = kMaxLevel;
+  bool need_blocks = true;
   for (int step = 0;; ++step) {
     const auto tp = std::chrono::steady_clock::now();
-    const int min_r = *std::min_element(colors.face_r.begin(), colors.face_r.end());
-    const int L = o.max_level < 0 ? min_r : o.max_level;
-    t.layout_r.resize(F);
-    for (size_t f = 0; f < F; ++f) t.layout_r[f] = uint8_t(std::max<int>(colors.face_r[f], L));
-    lay = make_blocks(mesh, t.layout_r, o);
+    const int max_r = *std::max_element(colors.face_r.begin(), colors.face_r.end());
+    const int L = o.max_level < 0 ? std::min(max_r, auto_cap) : o.max_level;
+    t.layout_r = colors.face_r;
+    if (need_blocks) {
+      lay = make_blocks(mesh, t.layout_r, o);
+      st.pairing_seconds += seconds_since(tp);
+      need_blocks = false;
+    }
     lay.L = L;
-    st.pairing_seconds += seconds_since(tp);
     const auto tl = std::chrono::steady_clock::now();
     const bool fits = place(lay, o);
     st.layout_seconds += seconds_since(tl);
     if (fits) break;
+    if (o.max_level < 0 && L > 0) {  // fewer levels first: the same blocks, a smaller atlas
+      auto_cap = L - 1;
+      continue;
+    }
     const Placed& p = lay.placed;
-    const std::string need = std::to_string(std::max(p.chain_w, p.atlas_w)) + " x " +
-                             std::to_string(std::max(p.chain_h, p.atlas_h));
-    const int top = *std::max_element(colors.face_r.begin(), colors.face_r.end());
+    const std::string need = std::to_string(p.atlas_w) + " x " + std::to_string(p.atlas_h);
+    const int top = max_r;
     if (o.exact)
       throw ResourceError("pack: the texture needs " + need + " texels, above max_size = " +
                           std::to_string(o.max_size) + " (exact resolution was asked; lower r or raise max_size)");
-    if (top == 0 || step > 4 * kMaxLevel)
+    if (top == 0 || step > (kMaxLevel + 2) * (kMaxLevel + 2))
       throw ResourceError("pack: the texture needs " + need + " texels even with vertex colors only, above max_size = " +
                           std::to_string(o.max_size));
     size_t lowered = 0;
     colors = lower_largest(mesh, colors, o, &lowered);
     st.lowered_faces += lowered;
     ++st.lowered_steps;
+    auto_cap = kMaxLevel;
+    need_blocks = true;
     if (!progress.report(0, 1)) progress.check();
   }
   const Placed& p = lay.placed;
   const int L = lay.L;
-  // Memory: the levels' images (at most 4/3 of the base), float RGBA.
-  const double texels = double(p.w0) * double(p.h0) * 4.0 / 3.0;
+  // Memory: the levels' images (their blocks' extent), float RGBA.
+  double texels = 0;
+  for (int l = 0; l <= L; ++l) texels += double(p.w[l]) * double(p.h[l]);
   if (texels * 16.0 > double(o.max_bytes))
     throw ResourceError("pack: the texture images would need " + std::to_string(uint64_t(texels * 16.0)) +
                         " bytes, above max_bytes = " + std::to_string(o.max_bytes));
@@ -378,6 +549,7 @@ MeshColorTexture pack_texture(const Mesh& mesh, const MeshColors& input, const T
     t.atlas_offset[2 * l + 1] = int32_t(p.atlas_y[l]);
   }
   t.chain_width = int(p.chain_w), t.chain_height = int(p.chain_h);
+  t.chain_level_count = p.chain_levels;
   t.atlas_width = int(p.atlas_w), t.atlas_height = int(p.atlas_h);
   assign(mesh, lay, t);
   for (const Block& b : lay.blocks) {
@@ -399,15 +571,17 @@ MeshColorTexture pack_texture(const Mesh& mesh, const MeshColors& input, const T
   fill_texture(mesh, o, std::move(colors), t, progress);
   t.stats.fill_seconds = seconds_since(tf);
 
-  double unique = 0, chain_texels = 0;
+  double unique = 0, chain_unique = 0, chain_texels = 0;
   for (int l = 0; l <= L; ++l) {
     unique += double(t.level_samples[l]);
+    if (l >= t.chain_level_count) continue;
+    chain_unique += double(t.level_samples[l]);
     chain_texels += double(t.chain_level_width(l)) * double(t.chain_level_height(l));
   }
   const double s0 = double(t.level_samples[0]);
   t.stats.texel_efficiency = s0 / (double(p.w0) * double(p.h0));
   t.stats.texel_efficiency_level0_chain = s0 / (double(p.chain_w) * double(p.chain_h));
-  t.stats.texel_efficiency_chain = unique / chain_texels;
+  t.stats.texel_efficiency_chain = chain_unique / chain_texels;
   t.stats.texel_efficiency_atlas = unique / (double(p.atlas_w) * double(p.atlas_h));
   t.stats.seconds = seconds_since(t0);
   progress.finish();  // the last call, at 1.0: its answer counts too

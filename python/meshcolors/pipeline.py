@@ -19,7 +19,8 @@ from ._options import check_progress, options_with
 from .texture import MCT, pack
 
 # Share of the progress range each stage reports in (sampling dominates: measured on spot at the
-# density policy, sample 0.40 s, texture_error 0.03 s, pack 0.06 s).
+# density policy, sample 0.40 s, texture_error 0.03 s, pack 0.06 s with the old 3-level chain;
+# the full 8-level chain of issue 14 packs in about 0.4 s, most of it the extra mip levels).
 _STAGES = (("sampling", 0.0, 0.8), ("measuring", 0.8, 0.85), ("packing", 0.85, 1.0))
 
 StageProgress = Optional[Callable[[float, str], Optional[bool]]]
@@ -43,7 +44,7 @@ class Conversion:
         aw, ah = self.texture.atlas_size
         f = {"samples": int(self.colors.sample_count), "faces": int(self.colors.mesh.input_face_count),
              "r_min": int(r.min()), "r_max": int(r.max()), "r_mean": float(r.mean()),
-             "mct_levels": self.texture.levels, "mct_width": w, "mct_height": h,
+             "mct_levels": self.texture.levels, "mct_chain_levels": self.texture.chain_levels, "mct_width": w, "mct_height": h,
              "mct_atlas_width": int(aw), "mct_atlas_height": int(ah), "mct_blocks": self.texture.block_count}
         if self.error is not None:
             f.update(error_rmse=self.error.rmse, error_psnr=self.error.psnr, error_max=self.error.max_abs)
