@@ -277,47 +277,34 @@ def wrap_chain(tree, tex, modes=("mirror", None)):
     tree.links.new(com.outputs[0], tex.inputs["Vector"])
 
 
-def mirror_clamp_chain(tree, tex):
-    wrap_chain(tree, tex, ("mirror", None))
-
-
-def case_gltf_wrap():
+def gltf_roundtrip(case, uv_scale, uv_offset, texture, wraps):
+    """A sphere whose image node wraps per axis through the glTF importer's node chain: exported
+    to .glb by Blender, imported back (the importer builds the emulation), converted, rendered."""
     fresh()
-    obj = uv_sphere("gltf_wrap")
+    obj = uv_sphere(case)
     me = obj.data
-    set_uvs(me, uvs_of(me) * np.array([2.6, 1.6]) - np.array([0.8, 0.3]))  # outside [0, 1] both ways
-    img = save_png("gltf_wrap_tex", smooth_texture(128, 2))
-    me.materials.append(material("gltf_wrap", img, chain=mirror_clamp_chain, extension='EXTEND'))
-    path = export_glb(obj, os.path.join(WORK, "gltf_wrap.glb"))
+    set_uvs(me, uvs_of(me) * np.array(uv_scale) - np.array(uv_offset))  # outside [0, 1] both ways
+    img = save_png(case + "_tex", texture)
+    me.materials.append(material(case, img, extension='EXTEND', chain=lambda t, x: wrap_chain(t, x, wraps)))
+    path = export_glb(obj, os.path.join(WORK, case + ".glb"))
     fresh()
     obj = import_glb(path)
     mat = obj.material_slots[0].material
-    RESULT["gltf_wrap_nodes"] = sorted(n.bl_idname + ("/" + n.operation if n.type == 'MATH' else "")
-                                       for n in mat.node_tree.nodes)
-    out = check_and_render("gltf_wrap", obj)
+    RESULT[case + "_nodes"] = sorted(n.bl_idname + ("/" + n.operation if n.type == 'MATH' else "")
+                                     for n in mat.node_tree.nodes)
+    out = check_and_render(case, obj)
     from mesh_colors.blender import extract
-    ex = extract.extract(obj)
-    out["core_wrap"] = [im.wrap for im in ex.images]
+    out["core_wrap"] = [im.wrap for im in extract.extract(obj).images]
+
+
+def case_gltf_wrap():
+    """MIRRORED_REPEAT in S, CLAMP_TO_EDGE in T."""
+    gltf_roundtrip("gltf_wrap", (2.6, 1.6), (0.8, 0.3), smooth_texture(128, 2), ("mirror", None))
 
 
 def case_gltf_repeat_mirror():
     """REPEAT in S and MIRRORED_REPEAT in T: the importer's Math Wrap and Ping-Pong nodes."""
-    fresh()
-    obj = uv_sphere("gltf_repeat_mirror")
-    me = obj.data
-    set_uvs(me, uvs_of(me) * np.array([2.2, 2.4]) - np.array([0.6, 0.7]))
-    img = save_png("gltf_repeat_mirror_tex", smooth_texture(128, 8))
-    me.materials.append(material("gltf_repeat_mirror", img, extension='EXTEND',
-                                 chain=lambda t, x: wrap_chain(t, x, ("repeat", "mirror"))))
-    path = export_glb(obj, os.path.join(WORK, "gltf_repeat_mirror.glb"))
-    fresh()
-    obj = import_glb(path)
-    mat = obj.material_slots[0].material
-    RESULT["gltf_repeat_mirror_nodes"] = sorted(n.bl_idname + ("/" + n.operation if n.type == 'MATH' else "")
-                                                for n in mat.node_tree.nodes)
-    out = check_and_render("gltf_repeat_mirror", obj)
-    from mesh_colors.blender import extract
-    out["core_wrap"] = [im.wrap for im in extract.extract(obj).images]
+    gltf_roundtrip("gltf_repeat_mirror", (2.2, 2.4), (0.6, 0.7), smooth_texture(128, 8), ("repeat", "mirror"))
 
 
 def mapping_chain(tree, tex, kind='POINT'):
