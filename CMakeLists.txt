@@ -13,6 +13,13 @@ option(MESHCOLORS_PYTHON "Build the Python module meshcolors._core" ON)
 option(MESHCOLORS_BENCHMARKS "Build the Google Benchmark microbenchmarks" OFF)
 option(MESHCOLORS_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(MESHCOLORS_FUZZ "Build the libFuzzer harness tests/fuzz/fuzz_core (clang only; implies ASan+UBSan)" OFF)
+# OFF: the build for Blender. No OpenImageIO (inside Blender the pixels come from foreach_get and
+# Blender saves the images); the file entry points (Image.read, MCT.write, read_texture) raise
+# IOError "built without OpenImageIO; ...".
+option(MESHCOLORS_OIIO "Read and write image files with OpenImageIO" ON)
+# ON: libstdc++ and libgcc linked into _core statically (their symbols hidden), so the module needs
+# nothing beyond glibc: what a manylinux wheel for Blender's own Python may link.
+option(MESHCOLORS_STATIC_RUNTIME "Link libstdc++ and libgcc statically into _core" OFF)
 
 if(MESHCOLORS_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
@@ -28,21 +35,27 @@ if(MESHCOLORS_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
-# Debian's interpreter, the one Blender runs on, not whatever python3 comes first on PATH.
-if(NOT DEFINED Python_EXECUTABLE AND EXISTS /usr/bin/python3)
+# Debian's interpreter, the one Blender runs on, not whatever python3 comes first on PATH
+# (pip / scikit-build-core pass the interpreter that builds the wheel).
+if(NOT SKBUILD AND NOT DEFINED Python_EXECUTABLE AND EXISTS /usr/bin/python3)
   set(Python_EXECUTABLE /usr/bin/python3)
 endif()
 
 find_package(Threads REQUIRED)
 find_package(glm REQUIRED)
-# Debian's OpenImageIOConfig.cmake insists on the command-line tools (openimageio-tools); the
-# library and headers are all the core needs, so find them directly.
-find_path(OIIO_INCLUDE_DIR OpenImageIO/imageio.h REQUIRED)
-find_library(OIIO_LIBRARY NAMES OpenImageIO REQUIRED)
-find_library(OIIO_UTIL_LIBRARY NAMES OpenImageIO_Util REQUIRED)
 add_library(meshcolors_oiio INTERFACE)
-target_include_directories(meshcolors_oiio INTERFACE ${OIIO_INCLUDE_DIR})
-target_link_libraries(meshcolors_oiio INTERFACE ${OIIO_LIBRARY} ${OIIO_UTIL_LIBRARY})
+if(MESHCOLORS_OIIO)
+  # Debian's OpenImageIOConfig.cmake insists on the command-line tools (openimageio-tools); the
+  # library and headers are all the core needs, so find them directly.
+  find_path(OIIO_INCLUDE_DIR OpenImageIO/imageio.h REQUIRED)
+  find_library(OIIO_LIBRARY NAMES OpenImageIO REQUIRED)
+  find_library(OIIO_UTIL_LIBRARY NAMES OpenImageIO_Util REQUIRED)
+  target_include_directories(meshcolors_oiio INTERFACE ${OIIO_INCLUDE_DIR})
+  target_link_libraries(meshcolors_oiio INTERFACE ${OIIO_LIBRARY} ${OIIO_UTIL_LIBRARY})
+  target_compile_definitions(meshcolors_oiio INTERFACE MESHCOLORS_HAVE_OIIO=1)
+else()
+  target_compile_definitions(meshcolors_oiio INTERFACE MESHCOLORS_HAVE_OIIO=0)
+endif()
 
 # The core: knows nothing of Python or Blender.
 file(GLOB MESHCOLORS_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cpp/src/*.cpp)
@@ -55,12 +68,35 @@ target_compile_options(meshcolors PRIVATE -Wall -Wextra)
 if(MESHCOLORS_PYTHON)
   find_package(Python 3 REQUIRED COMPONENTS Interpreter Development.Module)
   set(PYBIND11_FINDPYTHON ON)
-  find_package(pybind11 CONFIG REQUIRED)
+  if(SKBUILD)
+    # Wheels: pybind11 from PyPI (>= 2.12 supports numpy 1 and 2: Blender 4.5 ships numpy 1.26,
+    # later ones numpy 2).
+    find_package(pybind11 2.12 CONFIG REQUIRED)
+  else()
+    find_package(pybind11 CONFIG REQUIRED)
+  endif()
   file(GLOB MESHCOLORS_BINDINGS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cpp/bindings/*.cpp)
   pybind11_add_module(_core ${MESHCOLORS_BINDINGS})
   target_link_libraries(_core PRIVATE meshcolors)
-  # Built straight into the package so `PYTHONPATH=python` works from the source tree.
-  set_target_properties(_core PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/python/meshcolors)
+  if(MESHCOLORS_STATIC_RUNTIME)
+    target_link_options(_core PRIVATE -static-libstdc++ -static-libgcc -Wl,--exclude-libs,ALL)
+  endif()
+  # The one version number (project(VERSION) above) as meshcolors._version.__version__.
+  file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/_version.py.in
+       "# Written by CMake from project(VERSION) in CMakeLists.txt; do not edit.\n__version__ = \"@PROJECT_VERSION@\"\n")
+  if(SKBUILD)
+    # pip install . / pip wheel .: the package's Python files and _core go into the wheel; the
+    # source tree is left alone.
+    configure_file(${CMAKE_CURRENT_BINARY_DIR}/_version.py.in ${CMAKE_CURRENT_BINARY_DIR}/_version.py @ONLY)
+    install(TARGETS _core LIBRARY DESTINATION meshcolors)
+    install(DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/python/meshcolors/ DESTINATION meshcolors
+            FILES_MATCHING PATTERN "*.py" PATTERN "*.pyi" PATTERN "py.typed" PATTERN "__pycache__" EXCLUDE)
+    install(FILES ${CMAKE_CURRENT_BINARY_DIR}/_version.py DESTINATION meshcolors)
+  else()
+    # Built straight into the package so `PYTHONPATH=python` works from the source tree.
+    set_target_properties(_core PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/python/meshcolors)
+    configure_file(${CMAKE_CURRENT_BINARY_DIR}/_version.py.in ${CMAKE_CURRENT_SOURCE_DIR}/python/meshcolors/_version.py @ONLY)
+  endif()
 endif()
 
 if(MESHCOLORS_TESTS)

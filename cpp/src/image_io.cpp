@@ -1,5 +1,10 @@
-// Reading source images with OpenImageIO.
+// Reading source images with OpenImageIO (MESHCOLORS_OIIO=OFF, the build for Blender: IOError).
+#ifndef MESHCOLORS_HAVE_OIIO
+#define MESHCOLORS_HAVE_OIIO 1
+#endif
+#if MESHCOLORS_HAVE_OIIO
 #include <OpenImageIO/imageio.h>
+#endif
 
 #include <algorithm>
 #include <cctype>
@@ -11,6 +16,13 @@
 
 namespace meshcolors {
 
+#if !MESHCOLORS_HAVE_OIIO
+Image read_image(const std::string& path, const ColorSpace*, Wrap) {
+  throw IOError("cannot read image '" + path + "': this meshcolors was built without OpenImageIO (the build "
+                "for Blender), so it reads no image files; pass the pixels as an array (mc.Image(array, ...)), "
+                "or install the standalone package (pip install . with OpenImageIO)");
+}
+#else
 Image read_image(const std::string& path, const ColorSpace* space_override, Wrap wrap) {
   // Straight (unassociated) alpha, so sRGB decoding happens before premultiplying.
   OIIO::ImageSpec config;
@@ -51,5 +63,6 @@ Image read_image(const std::string& path, const ColorSpace* space_override, Wrap
   in->close();
   return image;
 }
+#endif
 
 }  // namespace meshcolors

@@ -1,7 +1,13 @@
 // Mesh color texture files (C. Yuksel, "Mesh Color Textures", HPG 2017) with OpenImageIO:
 // 8-bit sRGB PNG of the base or atlas image, half EXR with the chain as real MIP levels, float
 // TIFF with one subimage per level; and reading any of them back.
+// Built with MESHCOLORS_OIIO=OFF (the Blender build) the file functions throw IOError instead.
+#ifndef MESHCOLORS_HAVE_OIIO
+#define MESHCOLORS_HAVE_OIIO 1
+#endif
+#if MESHCOLORS_HAVE_OIIO
 #include <OpenImageIO/imageio.h>
+#endif
 
 #include <algorithm>
 #include <cmath>
@@ -38,6 +44,7 @@ std::vector<Part> parts(const MeshColorTexture& t, TextureContainer container, i
   return {{container == TextureContainer::Base ? 0 : level, 0, 0}};
 }
 
+#if MESHCOLORS_HAVE_OIIO
 void write_all(std::unique_ptr<OIIO::ImageOutput>& out, const std::string& path) {
   if (!out->close()) throw IOError("cannot write '" + path + "': " + out->geterror());
 }
@@ -47,6 +54,7 @@ std::unique_ptr<OIIO::ImageOutput> create(const std::string& path) {
   if (!out) throw IOError("cannot write '" + path + "': " + OIIO::geterror());
   return out;
 }
+#endif
 
 }  // namespace
 
@@ -107,6 +115,7 @@ TextureImage decode_u8(const uint8_t* rgba, int width, int height) {
   return img;
 }
 
+#if MESHCOLORS_HAVE_OIIO
 void write_texture_png(const std::string& path, const MeshColorTexture& t, TextureContainer container) {
   if (container == TextureContainer::Chain) container = TextureContainer::Base;
   int W, H;
@@ -222,5 +231,23 @@ std::vector<TextureImage> read_texture(const std::string& path, int* real_levels
   if (real_levels) *real_levels = declared > 0 ? std::min<int>(declared, int(images.size())) : int(images.size());
   return images;
 }
+
+#else  // !MESHCOLORS_HAVE_OIIO
+
+namespace {
+[[noreturn]] void no_oiio(const std::string& path) {
+  throw IOError("cannot access '" + path + "': this meshcolors was built without OpenImageIO (the build for "
+                "Blender), so it reads and writes no image files; pass pixels as arrays (Blender: the "
+                "add-on saves images with Blender), or install the standalone package (pip install . "
+                "with OpenImageIO)");
+}
+}  // namespace
+
+void write_texture_png(const std::string& path, const MeshColorTexture&, TextureContainer) { no_oiio(path); }
+void write_texture_exr(const std::string& path, const MeshColorTexture&) { no_oiio(path); }
+void write_texture_tiff(const std::string& path, const MeshColorTexture&) { no_oiio(path); }
+std::vector<TextureImage> read_texture(const std::string& path, int*) { no_oiio(path); }
+
+#endif  // MESHCOLORS_HAVE_OIIO
 
 }  // namespace meshcolors
