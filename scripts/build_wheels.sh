@@ -33,7 +33,7 @@ if [[ ! -x $TOOLS/bin/auditwheel ]]; then
   "$(tools_python)" -m venv "$TOOLS"
   "$TOOLS/bin/python" -m pip install -q auditwheel patchelf
 fi
-export PATH="$TOOLS/bin:$PATH"
+auditwheel() { PATH="$TOOLS/bin:$PATH" "$TOOLS/bin/auditwheel" "$@"; }
 
 host_python() {  # X.Y -> a python X.Y with pip on the host, or nothing
   local c
