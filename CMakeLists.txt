@@ -93,9 +93,20 @@ if(MESHCOLORS_PYTHON)
             FILES_MATCHING PATTERN "*.py" PATTERN "*.pyi" PATTERN "py.typed" PATTERN "__pycache__" EXCLUDE)
     install(FILES ${CMAKE_CURRENT_BINARY_DIR}/_version.py DESTINATION meshcolors)
   else()
-    # Built straight into the package so `PYTHONPATH=python` works from the source tree.
-    set_target_properties(_core PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/python/meshcolors)
-    configure_file(${CMAKE_CURRENT_BINARY_DIR}/_version.py.in ${CMAKE_CURRENT_SOURCE_DIR}/python/meshcolors/_version.py @ONLY)
+    # Built straight into the package so `PYTHONPATH=python` works from the source tree. Another
+    # folder (e.g. a second build with MESHCOLORS_OIIO=OFF) gets a copy of the package's files.
+    set(MESHCOLORS_PYTHON_OUTPUT_DIR ${CMAKE_CURRENT_SOURCE_DIR}/python/meshcolors CACHE PATH
+        "Where _core and _version.py are written (a meshcolors package folder)")
+    set_target_properties(_core PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${MESHCOLORS_PYTHON_OUTPUT_DIR})
+    configure_file(${CMAKE_CURRENT_BINARY_DIR}/_version.py.in ${MESHCOLORS_PYTHON_OUTPUT_DIR}/_version.py @ONLY)
+    if(NOT MESHCOLORS_PYTHON_OUTPUT_DIR STREQUAL "${CMAKE_CURRENT_SOURCE_DIR}/python/meshcolors")
+      file(GLOB MESHCOLORS_PY_FILES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/python/meshcolors/*.py
+           ${CMAKE_CURRENT_SOURCE_DIR}/python/meshcolors/*.pyi)
+      foreach(f ${MESHCOLORS_PY_FILES})
+        get_filename_component(n ${f} NAME)
+        configure_file(${f} ${MESHCOLORS_PYTHON_OUTPUT_DIR}/${n} COPYONLY)
+      endforeach()
+    endif()
   endif()
 endif()
 

@@ -65,7 +65,11 @@ def _setup_paths():
 
 
 def _numpy_compat():
-    """Blender 3.4's glTF importer uses aliases removed in numpy 1.24."""
+    """Blender 3.4/3.5's glTF importer uses aliases removed in numpy 1.24; 3.6+ does not, and
+    there numpy is left alone (mesh_colors.compat.numpy_aliases_for_old_gltf, inlined here)."""
+    import bpy
+    if bpy.app.version >= (3, 6, 0):
+        return
     import numpy as np
     for name, typ in (("bool", bool), ("int", int), ("float", float), ("object", object), ("str", str)):
         if name not in np.__dict__:

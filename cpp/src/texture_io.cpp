@@ -10,7 +10,11 @@
 #endif
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <iterator>
 #include <memory>
 #include <string>
 
@@ -42,6 +46,31 @@ std::vector<Part> parts(const MeshColorTexture& t, TextureContainer container, i
     return p;
   }
   return {{container == TextureContainer::Base ? 0 : level, 0, 0}};
+}
+
+// OpenEXR's chain goes down to 1x1 (round down): past L, 2x2 box filtering.
+std::vector<TextureImage> exr_chain(const MeshColorTexture& t) {
+  std::vector<TextureImage> levels = texture_images(t, TextureContainer::Chain);
+  while (levels.back().width > 1 || levels.back().height > 1) {
+    const TextureImage& a = levels.back();
+    TextureImage b;
+    b.width = std::max(1, a.width / 2);
+    b.height = std::max(1, a.height / 2);
+    b.texels.assign(size_t(b.width) * b.height * 4, 0.0f);
+    for (int y = 0; y < b.height; ++y)
+      for (int x = 0; x < b.width; ++x)
+        for (int c = 0; c < 4; ++c) {
+          float s = 0;
+          for (int dy = 0; dy < 2; ++dy)
+            for (int dx = 0; dx < 2; ++dx) {
+              const int sx = std::min(a.width - 1, 2 * x + dx), sy = std::min(a.height - 1, 2 * y + dy);
+              s += a.texels[(size_t(sy) * a.width + sx) * 4 + c];
+            }
+          b.texels[(size_t(y) * b.width + x) * 4 + c] = s / 4;
+        }
+    levels.push_back(std::move(b));
+  }
+  return levels;
 }
 
 #if MESHCOLORS_HAVE_OIIO
@@ -132,27 +161,7 @@ void write_texture_png(const std::string& path, const MeshColorTexture& t, Textu
 void write_texture_exr(const std::string& path, const MeshColorTexture& t) {
   auto out = create(path);
   if (!out->supports("mipmap")) throw IOError("'" + path + "': this format cannot hold MIP levels");
-  // OpenEXR's chain goes down to 1x1 (round down): past L, 2x2 box filtering.
-  std::vector<TextureImage> levels = texture_images(t, TextureContainer::Chain);
-  while (levels.back().width > 1 || levels.back().height > 1) {
-    const TextureImage& a = levels.back();
-    TextureImage b;
-    b.width = std::max(1, a.width / 2);
-    b.height = std::max(1, a.height / 2);
-    b.texels.assign(size_t(b.width) * b.height * 4, 0.0f);
-    for (int y = 0; y < b.height; ++y)
-      for (int x = 0; x < b.width; ++x)
-        for (int c = 0; c < 4; ++c) {
-          float s = 0;
-          for (int dy = 0; dy < 2; ++dy)
-            for (int dx = 0; dx < 2; ++dx) {
-              const int sx = std::min(a.width - 1, 2 * x + dx), sy = std::min(a.height - 1, 2 * y + dy);
-              s += a.texels[(size_t(sy) * a.width + sx) * 4 + c];
-            }
-          b.texels[(size_t(y) * b.width + x) * 4 + c] = s / 4;
-        }
-    levels.push_back(std::move(b));
-  }
+  const std::vector<TextureImage> levels = exr_chain(t);
   for (size_t l = 0; l < levels.size(); ++l) {
     OIIO::ImageSpec spec(levels[l].width, levels[l].height, 4, OIIO::TypeDesc::HALF);
     spec.tile_width = spec.tile_height = 64;
@@ -233,19 +242,277 @@ std::vector<TextureImage> read_texture(const std::string& path, int* real_levels
 }
 
 #else  // !MESHCOLORS_HAVE_OIIO
+// The build without OpenImageIO (for Blender) writes the three containers with its own small
+// writers, so exporting works inside Blender too: PNG (8-bit RGBA, straight alpha, sRGB chunk,
+// zlib "stored" blocks: uncompressed, no zlib needed), OpenEXR (tiled 64x64, HALF, uncompressed,
+// MIPMAP_LEVELS, ROUND_DOWN, with the "meshcolors:levels" attribute), TIFF (32-bit float RGBA,
+// associated alpha, uncompressed, one IFD per level). Reading files needs OpenImageIO.
 
 namespace {
+
 [[noreturn]] void no_oiio(const std::string& path) {
-  throw IOError("cannot access '" + path + "': this meshcolors was built without OpenImageIO (the build for "
-                "Blender), so it reads and writes no image files; pass pixels as arrays (Blender: the "
-                "add-on saves images with Blender), or install the standalone package (pip install . "
-                "with OpenImageIO)");
+  throw IOError("cannot read '" + path + "': this meshcolors was built without OpenImageIO (the build for "
+                "Blender), so it reads no image files; pass pixels as arrays (Blender: the add-on reads "
+                "images with Blender), or install the standalone package (pip install . with OpenImageIO)");
 }
+
+class Writer {
+ public:
+  explicit Writer(const std::string& path) : path_(path), f_(std::fopen(path.c_str(), "wb")) {
+    if (!f_) fail();
+  }
+  ~Writer() {
+    if (f_) std::fclose(f_);
+  }
+  void bytes(const void* p, size_t n) {
+    if (n && std::fwrite(p, 1, n, f_) != n) fail();
+    pos_ += n;
+  }
+  template <class T>
+  void le(T v) {  // little-endian integer or float
+    unsigned char b[sizeof(T)];
+    std::memcpy(b, &v, sizeof(T));
+    bytes(b, sizeof(T));  // x86-64 and aarch64 Linux are little-endian (static_assert below)
+  }
+  void be32(uint32_t v) {
+    const unsigned char b[4] = {uint8_t(v >> 24), uint8_t(v >> 16), uint8_t(v >> 8), uint8_t(v)};
+    bytes(b, 4);
+  }
+  void str0(const char* s) { bytes(s, std::strlen(s) + 1); }
+  uint64_t pos() const { return pos_; }
+  void seek(uint64_t p) {
+    if (std::fseek(f_, long(p), SEEK_SET) != 0) fail();
+    pos_ = p;
+  }
+  void close() {
+    const int r = std::fclose(f_);
+    f_ = nullptr;
+    if (r != 0) fail();
+  }
+
+ private:
+  [[noreturn]] void fail() {
+    const std::string why = std::strerror(errno);
+    throw IOError("cannot write '" + path_ + "': " + why);
+  }
+  std::string path_;
+  std::FILE* f_;
+  uint64_t pos_ = 0;
+};
+static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__, "the file writers assume a little-endian CPU");
+
+uint32_t crc32(const unsigned char* p, size_t n, uint32_t c = 0xffffffffu) {
+  static uint32_t table[256];
+  static bool init = false;
+  if (!init) {
+    for (uint32_t i = 0; i < 256; ++i) {
+      uint32_t v = i;
+      for (int k = 0; k < 8; ++k) v = v & 1 ? 0xedb88320u ^ (v >> 1) : v >> 1;
+      table[i] = v;
+    }
+    init = true;
+  }
+  for (size_t i = 0; i < n; ++i) c = table[(c ^ p[i]) & 0xff] ^ (c >> 8);
+  return c;
+}
+
+void png_chunk(Writer& w, const char* type, const std::vector<unsigned char>& data) {
+  w.be32(uint32_t(data.size()));
+  std::vector<unsigned char> td(type, type + 4);
+  td.insert(td.end(), data.begin(), data.end());
+  w.bytes(td.data(), td.size());
+  w.be32(crc32(td.data(), td.size()) ^ 0xffffffffu);
+}
+
+uint16_t float_to_half(float f) {  // round to nearest even; overflow to inf; NaN stays NaN
+  uint32_t x;
+  std::memcpy(&x, &f, 4);
+  const uint32_t sign = (x >> 16) & 0x8000u;
+  const uint32_t absx = x & 0x7fffffffu;
+  if (absx >= 0x7f800000u) return uint16_t(sign | 0x7c00u | (absx > 0x7f800000u ? 0x200u : 0u));
+  if (absx >= 0x477ff000u) return uint16_t(sign | 0x7c00u);  // >= 65520: rounds to inf
+  if (absx < 0x38800000u) {                                   // subnormal half (or zero)
+    if (absx < 0x33000000u) return uint16_t(sign);            // < 2^-25: rounds to 0
+    const uint32_t e = absx >> 23, m = (absx & 0x7fffffu) | 0x800000u;
+    const int shift = int(126 - e);  // h = m * 2^(e - 126): the bits to drop
+    const uint32_t dropped = m & ((1u << shift) - 1), half = 1u << (shift - 1);
+    uint32_t h = m >> shift;
+    if (dropped > half || (dropped == half && (h & 1))) ++h;
+    return uint16_t(sign | h);
+  }
+  uint32_t h = ((absx - 0x38000000u) >> 13);
+  const uint32_t dropped = absx & 0x1fffu;
+  if (dropped > 0x1000u || (dropped == 0x1000u && (h & 1))) ++h;
+  return uint16_t(sign | h);
+}
+
 }  // namespace
 
-void write_texture_png(const std::string& path, const MeshColorTexture&, TextureContainer) { no_oiio(path); }
-void write_texture_exr(const std::string& path, const MeshColorTexture&) { no_oiio(path); }
-void write_texture_tiff(const std::string& path, const MeshColorTexture&) { no_oiio(path); }
+void write_texture_png(const std::string& path, const MeshColorTexture& t, TextureContainer container) {
+  if (container == TextureContainer::Chain) container = TextureContainer::Base;
+  int W, H;
+  const std::vector<uint8_t> px = texture_u8(t, container, 0, &W, &H);
+  // zlib stream of stored deflate blocks over the filtered rows (filter 0 = none).
+  const size_t row = size_t(W) * 4 + 1, raw_size = row * H;
+  std::vector<unsigned char> z;
+  z.reserve(raw_size + raw_size / 65535 * 5 + 16);
+  z.push_back(0x78);
+  z.push_back(0x01);
+  uint32_t a1 = 1, a2 = 0;  // Adler-32
+  std::vector<unsigned char> raw(raw_size);
+  for (int y = 0; y < H; ++y) {
+    raw[y * row] = 0;
+    std::memcpy(&raw[y * row + 1], &px[size_t(y) * W * 4], size_t(W) * 4);
+  }
+  for (unsigned char c : raw) {
+    a1 = (a1 + c) % 65521u;
+    a2 = (a2 + a1) % 65521u;
+  }
+  for (size_t off = 0; off < raw_size || off == 0; off += 65535) {
+    const size_t n = std::min<size_t>(65535, raw_size - off);
+    z.push_back(off + n >= raw_size ? 1 : 0);
+    z.push_back(uint8_t(n));
+    z.push_back(uint8_t(n >> 8));
+    z.push_back(uint8_t(~n));
+    z.push_back(uint8_t(~n >> 8));
+    z.insert(z.end(), raw.begin() + off, raw.begin() + off + n);
+    if (raw_size == 0) break;
+  }
+  const uint32_t adler = (a2 << 16) | a1;
+  for (int k = 3; k >= 0; --k) z.push_back(uint8_t(adler >> (8 * k)));
+  Writer w(path);
+  const unsigned char sig[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+  w.bytes(sig, 8);
+  std::vector<unsigned char> ihdr = {uint8_t(W >> 24), uint8_t(W >> 16), uint8_t(W >> 8), uint8_t(W),
+                                     uint8_t(H >> 24), uint8_t(H >> 16), uint8_t(H >> 8), uint8_t(H),
+                                     8, 6, 0, 0, 0};
+  png_chunk(w, "IHDR", ihdr);
+  png_chunk(w, "sRGB", {0});
+  png_chunk(w, "IDAT", z);
+  png_chunk(w, "IEND", {});
+  w.close();
+}
+
+void write_texture_exr(const std::string& path, const MeshColorTexture& t) {
+  const std::vector<TextureImage> levels = exr_chain(t);
+  const int W = levels[0].width, H = levels[0].height, T = 64;
+  for (size_t l = 0; l < levels.size(); ++l)  // ROUND_DOWN level sizes, as OpenEXR computes them
+    if (levels[l].width != std::max(1, W >> l) || levels[l].height != std::max(1, H >> l))
+      throw IOError("'" + path + "': level " + std::to_string(l) + " is not a round-down MIP level");
+  Writer w(path);
+  w.le<int32_t>(20000630);
+  w.le<int32_t>(2 | 0x200);  // version 2, single-part tiled
+  auto attr = [&](const char* name, const char* type, const void* data, int32_t n) {
+    w.str0(name);
+    w.str0(type);
+    w.le<int32_t>(n);
+    w.bytes(data, size_t(n));
+  };
+  std::vector<unsigned char> ch;
+  for (const char* c : {"A", "B", "G", "R"}) {
+    ch.push_back(uint8_t(c[0]));
+    ch.push_back(0);
+    const int32_t v[4] = {1 /*HALF*/, 0 /*pLinear + reserved*/, 1, 1};
+    const unsigned char* b = reinterpret_cast<const unsigned char*>(v);
+    ch.insert(ch.end(), b, b + 16);
+  }
+  ch.push_back(0);
+  attr("channels", "chlist", ch.data(), int32_t(ch.size()));
+  const unsigned char none = 0;
+  attr("compression", "compression", &none, 1);
+  const int32_t box[4] = {0, 0, W - 1, H - 1};
+  attr("dataWindow", "box2i", box, 16);
+  attr("displayWindow", "box2i", box, 16);
+  attr("lineOrder", "lineOrder", &none, 1);
+  const float one = 1.0f, centre[2] = {0, 0};
+  attr("pixelAspectRatio", "float", &one, 4);
+  attr("screenWindowCenter", "v2f", centre, 8);
+  attr("screenWindowWidth", "float", &one, 4);
+  unsigned char tiles[9];
+  const uint32_t ts = T;
+  std::memcpy(tiles, &ts, 4);
+  std::memcpy(tiles + 4, &ts, 4);
+  tiles[8] = 1;  // MIPMAP_LEVELS | ROUND_DOWN << 4
+  attr("tiles", "tiledesc", tiles, 9);
+  const int32_t real = t.level_count;
+  attr("meshcolors:levels", "int", &real, 4);
+  w.bytes(&none, 1);  // end of header
+  size_t ntiles = 0;
+  for (const TextureImage& img : levels) ntiles += size_t((img.width + T - 1) / T) * ((img.height + T - 1) / T);
+  const uint64_t table = w.pos();
+  std::vector<uint64_t> offsets;
+  offsets.reserve(ntiles);
+  for (size_t k = 0; k < ntiles; ++k) w.le<uint64_t>(0);
+  std::vector<uint16_t> buf;
+  for (size_t l = 0; l < levels.size(); ++l) {
+    const TextureImage& img = levels[l];
+    for (int ty = 0; ty < (img.height + T - 1) / T; ++ty)
+      for (int tx = 0; tx < (img.width + T - 1) / T; ++tx) {
+        const int x0 = tx * T, y0 = ty * T, tw = std::min(T, img.width - x0), th = std::min(T, img.height - y0);
+        buf.clear();
+        for (int y = y0; y < y0 + th; ++y)
+          for (int c : {3, 2, 1, 0})  // A, B, G, R
+            for (int x = x0; x < x0 + tw; ++x) buf.push_back(float_to_half(img.texels[(size_t(y) * img.width + x) * 4 + c]));
+        offsets.push_back(w.pos());
+        w.le<int32_t>(tx);
+        w.le<int32_t>(ty);
+        w.le<int32_t>(int32_t(l));
+        w.le<int32_t>(int32_t(l));
+        w.le<int32_t>(int32_t(buf.size() * 2));
+        w.bytes(buf.data(), buf.size() * 2);  // little-endian halves
+      }
+  }
+  w.seek(table);
+  for (uint64_t o : offsets) w.le<uint64_t>(o);
+  w.close();
+}
+
+void write_texture_tiff(const std::string& path, const MeshColorTexture& t) {
+  Writer w(path);
+  w.bytes("II", 2);
+  w.le<uint16_t>(42);
+  w.le<uint32_t>(8);  // first IFD offset is patched below; data follows the header
+  std::vector<uint64_t> next_fields;  // where each IFD's "next IFD" offset lies
+  uint64_t first_ifd_field = 4;
+  for (int l = 0; l < t.level_count; ++l) {
+    const TextureImage img = texture_image(t, TextureContainer::Chain, l);
+    const uint64_t bytes = uint64_t(img.width) * img.height * 16;
+    if (w.pos() + bytes + 4096 > 0xffffffffull) throw IOError("'" + path + "': too large for a TIFF file");
+    const uint32_t data = uint32_t(w.pos());
+    w.bytes(img.texels.data(), size_t(bytes));  // row 0 at top, RGBA float
+    if (w.pos() & 1) w.bytes("", 1);
+    const uint32_t shorts = uint32_t(w.pos());  // BitsPerSample then SampleFormat, 4 shorts each
+    for (int k = 0; k < 4; ++k) w.le<uint16_t>(32);
+    for (int k = 0; k < 4; ++k) w.le<uint16_t>(3);  // IEEE float
+    const uint32_t ifd = uint32_t(w.pos());
+    const uint64_t prev = l == 0 ? first_ifd_field : next_fields.back();
+    struct E { uint16_t tag, type; uint32_t count, value; };
+    const E entries[] = {{256, 4, 1, uint32_t(img.width)}, {257, 4, 1, uint32_t(img.height)},
+                         {258, 3, 4, shorts}, {259, 3, 1, 1}, {262, 3, 1, 2}, {273, 4, 1, data},
+                         {277, 3, 1, 4}, {278, 4, 1, uint32_t(img.height)}, {279, 4, 1, uint32_t(bytes)},
+                         {284, 3, 1, 1}, {338, 3, 1, 1 /*associated alpha*/}, {339, 3, 4, shorts + 8}};
+    w.le<uint16_t>(uint16_t(std::size(entries)));
+    for (const E& e : entries) {
+      w.le<uint16_t>(e.tag);
+      w.le<uint16_t>(e.type);
+      w.le<uint32_t>(e.count);
+      if (e.type == 3 && e.count == 1) {  // a SHORT value sits left-justified in the field
+        w.le<uint16_t>(uint16_t(e.value));
+        w.le<uint16_t>(0);
+      } else {
+        w.le<uint32_t>(e.value);
+      }
+    }
+    next_fields.push_back(w.pos());
+    w.le<uint32_t>(0);
+    const uint64_t end = w.pos();
+    w.seek(prev);
+    w.le<uint32_t>(ifd);
+    w.seek(end);
+  }
+  w.close();
+}
+
 std::vector<TextureImage> read_texture(const std::string& path, int*) { no_oiio(path); }
 
 #endif  // MESHCOLORS_HAVE_OIIO

@@ -36,3 +36,19 @@ def cube():
 def noise_image(w=64, h=64, seed=0, channels=3):
     rng = np.random.default_rng(seed)
     return (rng.random((h, w, channels)) * 255).astype(np.uint8)
+
+
+def model():
+    """(Mesh, Image): a 6x6 triangle grid and a cube of quads in one mesh, RGBA noise texture,
+    for tests that need a small complete MCT (several levels, triangles and quads)."""
+    import meshcolors as mc
+    p1, s1, c1, u1 = grid(6)
+    p2, s2, c2, u2 = cube()
+    p2 = p2 + np.float32(2)
+    positions = np.concatenate([p1, p2]).astype(np.float32)
+    corners = np.concatenate([c1, c2 + len(p1)]).astype(np.int32)
+    mesh = mc.Mesh(positions, np.concatenate([s1, s2]).astype(np.int32), corners,
+                   np.concatenate([u1 * 0.5, u2 * 0.5 + 0.5]).astype(np.float32))
+    img = noise_image(48, 40, seed=3, channels=4)
+    img[..., 3] = np.clip(img[..., 3], 64, 255)
+    return mesh, mc.Image(img, "srgb")

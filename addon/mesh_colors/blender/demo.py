@@ -3,6 +3,7 @@ torus (quads) with a third, all with UV seams."""
 import bpy
 import numpy as np
 
+from .. import compat
 from ..io.demo import pattern
 
 
@@ -18,8 +19,7 @@ def _image(name, arr):
 
 def textured_material(name, image):
     mat = bpy.data.materials.new(name)
-    mat.use_nodes = True
-    nt = mat.node_tree
+    nt = compat.ensure_nodes(mat)
     bsdf = next(n for n in nt.nodes if n.type == 'BSDF_PRINCIPLED')
     tex = nt.nodes.new("ShaderNodeTexImage")
     tex.image = image

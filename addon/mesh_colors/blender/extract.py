@@ -7,9 +7,16 @@ entered) to the first Image Texture node; the chain itself stays in the converte
 """
 import numpy as np
 
+from .. import compat
 from ..io.pipeline import ImageData, MeshData
 
 UV_NAME = "MeshColors"
+
+
+def is_source_uv(name):
+    """Whether a UV map may be read as a source: not the converter's own "MeshColors" nor any of
+    its "mc_*" attributes (Blender 3.5+ lists every 2D-vector corner attribute as a UV map)."""
+    return name != UV_NAME and not name.startswith("mc_")
 
 
 class Skip(Exception):
@@ -38,7 +45,7 @@ def _output_surface_shader(tree):
 
 
 def find_principled(mat):
-    if mat is None or not mat.use_nodes or mat.node_tree is None:
+    if not compat.uses_nodes(mat):
         return None
     tree = mat.node_tree
     start = _output_surface_shader(tree)
@@ -93,17 +100,16 @@ def image_uv_map(mesh, node):
     while src is not None and src.type == 'REROUTE':
         src = _linked_from(src.inputs[0])
     if src is None:
-        for uv in mesh.uv_layers:
-            if uv.active_render and uv.name != UV_NAME:
-                return uv.name
-        others = [uv.name for uv in mesh.uv_layers if uv.name != UV_NAME]
-        return others[0] if others else None
+        return image_uv_map_default(mesh)
     if src.type == 'UVMAP':
         name = src.uv_map
         if not name:
             return image_uv_map_default(mesh)
         if name not in mesh.uv_layers:
             raise Skip("UV map %r used by image node %r does not exist" % (name, node.name))
+        if not is_source_uv(name):
+            raise Skip("image node %r reads UV map %r, which the converter itself wrote; point its UV Map "
+                       "node at the model's own UVs" % (node.name, name))
         return name
     if src.type == 'TEX_COORD':
         return image_uv_map_default(mesh)
@@ -112,20 +118,18 @@ def image_uv_map(mesh, node):
 
 
 def image_uv_map_default(mesh):
+    """The active render UV map, else the first one; never MeshColors or mc_* (is_source_uv)."""
     for uv in mesh.uv_layers:
-        if uv.active_render and uv.name != UV_NAME:
+        if uv.active_render and is_source_uv(uv.name):
             return uv.name
-    others = [uv.name for uv in mesh.uv_layers if uv.name != UV_NAME]
+    others = [uv.name for uv in mesh.uv_layers if is_source_uv(uv.name)]
     return others[0] if others else None
 
 
 def _colorspace(img):
-    if img.is_float:
-        return "linear"
-    name = img.colorspace_settings.name
-    if name in ("sRGB",):
-        return "srgb"
-    if name in ("Non-Color", "Raw", "Linear", "Linear Rec.709", "Generic Data", "Linear ACEScg"):
+    """'linear' or 'srgb' for the core: is_data first (4.0 renamed the colour spaces), then the
+    name (compat.is_data_colorspace); float images are linear."""
+    if img.is_float or compat.is_data_colorspace(img):
         return "linear"
     return "srgb"
 
@@ -196,7 +200,7 @@ def extract(obj):
         raise Skip("linked from a library (make it local first)")
     if len(me.polygons) == 0:
         raise Skip("mesh has no faces")
-    if not [uv for uv in me.uv_layers if uv.name != UV_NAME]:
+    if not [uv for uv in me.uv_layers if is_source_uv(uv.name)]:
         raise Skip("mesh has no UV map")
     ex = Extracted()
     mats = source_materials(obj)
@@ -271,7 +275,8 @@ def extract(obj):
         raise Skip("%d n-gon(s) (faces with more than 4 sides): triangulate them first "
                    "(Face > Triangulate Faces)" % ngons)
     if obj.modifiers:
-        kinds = sorted({m.type for m in obj.modifiers if m.show_render or m.show_viewport})
+        kinds = sorted({m.type for m in obj.modifiers if (m.show_render or m.show_viewport)
+                        and not compat.is_harmless_modifier(m)})
         topo = [k for k in kinds if k not in ("ARMATURE", "HOOK", "DISPLACE", "SMOOTH", "CORRECTIVE_SMOOTH",
                                               "LAPLACIANSMOOTH", "CAST", "SIMPLE_DEFORM", "WARP", "WAVE",
                                               "MESH_DEFORM", "LATTICE", "CURVE", "SHRINKWRAP", "SURFACE_DEFORM",

@@ -3,6 +3,7 @@ import json
 
 import bpy
 
+from .. import compat
 from ..io.core import core_status
 from . import store
 
@@ -41,7 +42,8 @@ class MESH_COLORS_PT_panel(bpy.types.Panel):
             box = layout.box()
             box.alert = True
             box.label(text="Core not loaded", icon='ERROR')
-            _wrap(box, msg, icon='NONE', width=_chars(context))
+            note = compat.platform_note()
+            _wrap(box, note or msg, icon='NONE', width=_chars(context))
             return
         s = context.scene.mesh_colors
         col = layout.column(align=True)

@@ -12,6 +12,7 @@ import bpy
 import numpy as np
 from mathutils import Vector
 
+from .. import compat
 from ..io.pipeline import psnr
 from . import store
 
@@ -53,9 +54,14 @@ def render_compare(objs, outdir, size=128, samples=16, cameras=3, prefix=None):
         raise ValueError("no converted objects to render")
     prefix = prefix or bpy.path.clean_name(objs[0].name)
     r = scene.render
+    cy = scene.cycles
+    cycles_keys = [k for k in ("samples", "use_denoising", "use_preview_denoising", "seed", "device",
+                               "use_adaptive_sampling") if hasattr(cy, k)]
     saved = dict(engine=r.engine, x=r.resolution_x, y=r.resolution_y, pct=r.resolution_percentage,
                  camera=scene.camera, path=r.filepath, transparent=r.film_transparent,
-                 view=scene.view_settings.view_transform, world=scene.world)
+                 view=scene.view_settings.view_transform, look=scene.view_settings.look, world=scene.world,
+                 image=compat.save_image_settings(r.image_settings),
+                 cycles=[(k, getattr(cy, k)) for k in cycles_keys])
     r.engine = 'CYCLES'
     scene.cycles.samples = samples
     scene.cycles.use_denoising = False
@@ -68,13 +74,11 @@ def render_compare(objs, outdir, size=128, samples=16, cameras=3, prefix=None):
     r.resolution_x = r.resolution_y = size
     r.resolution_percentage = 100
     r.film_transparent = True
-    r.image_settings.file_format = 'PNG'
-    r.image_settings.color_mode = 'RGBA'
-    r.image_settings.color_depth = '8'
+    compat.set_still_format(r.image_settings, 'PNG', 'RGBA', '8')  # media_type first on 5.0+
     scene.view_settings.view_transform = 'Standard'
+    scene.view_settings.look = 'None'
     world = bpy.data.worlds.new("MeshColors render world")
-    world.use_nodes = True
-    bg = world.node_tree.nodes.get("Background")
+    bg = compat.ensure_nodes(world).nodes.get("Background")
     bg.inputs["Color"].default_value = (1, 1, 1, 1)
     bg.inputs["Strength"].default_value = 1.0
     scene.world = world
@@ -129,6 +133,10 @@ def render_compare(objs, outdir, size=128, samples=16, cameras=3, prefix=None):
         r.filepath = saved["path"]
         r.film_transparent = saved["transparent"]
         scene.view_settings.view_transform = saved["view"]
+        scene.view_settings.look = saved["look"]
+        compat.restore_image_settings(r.image_settings, saved["image"])
+        for k, v in saved["cycles"]:
+            setattr(cy, k, v)
     finite = [p for p in out["psnr"] if math.isfinite(p)]
     out["psnr_min"] = min(finite) if finite else float("nan")
     out["psnr_mean"] = float(np.mean(finite)) if finite else float("nan")

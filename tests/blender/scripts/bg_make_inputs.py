@@ -10,9 +10,8 @@ from _prelude import ARGS, RESULT, bpy, np, run  # noqa: E402
 def main():
     folder = ARGS[1]
     os.makedirs(folder, exist_ok=True)
-    for name, typ in (("bool", bool), ("int", int), ("float", float), ("object", object), ("str", str)):
-        if name not in np.__dict__:
-            setattr(np, name, typ)
+    from mesh_colors import compat
+    compat.numpy_aliases_for_old_gltf()  # Blender < 3.6's glTF exporter/importer on numpy >= 1.24
     bpy.ops.wm.read_factory_settings(use_empty=True)
     from mesh_colors.blender import demo
     demo.demo_scene()
