@@ -1,9 +1,12 @@
 #!/usr/bin/env bash
 # Sets everything up (scripts/setup.sh) and runs every test: GoogleTest through ctest, then
-# pytest with Debian's /usr/bin/python3, then the C++ tests again under AddressSanitizer and
-# UndefinedBehaviorSanitizer (clang, build-asan/) and the libFuzzer harness tests/fuzz/fuzz_core
-# for a bounded time. Exits non-zero when any test fails, a sanitizer reports, or the fuzzer
-# finds a crash (the input is left in build-asan/crash-*).
+# pytest with Debian's /usr/bin/python3 (the core, the build without OpenImageIO in
+# build-nooiio/, Debian's Blender), then the tiers against the official Blender builds
+# (scripts/test_bpy.sh: the manylinux wheels, the 4.2+ extension, bpy 4.5 LTS and 5.2 LTS), then
+# the C++ tests again under AddressSanitizer and UndefinedBehaviorSanitizer (clang, build-asan/)
+# and the libFuzzer harness tests/fuzz/fuzz_core for a bounded time. Exits non-zero when any test
+# fails, a sanitizer reports, or the fuzzer finds a crash (the input is left in build-asan/crash-*).
+#   MESHCOLORS_BPY=0              skip the official-Blender tiers (reported as skipped)
 #   MESHCOLORS_SANITIZE_TESTS=0   skip the sanitizer and fuzzing stage
 #   FUZZ_SECONDS=60               fuzzing time (0 skips fuzzing)
 set -euo pipefail
@@ -11,7 +14,12 @@ cd "$(dirname "$0")/.."
 bash scripts/setup.sh
 BUILD=${BUILD_DIR:-build}
 (cd "$BUILD" && ctest --output-on-failure -j2 --timeout 600)
-PYTHONPATH="$PWD/python" /usr/bin/python3 -m pytest -q tests ${PYTEST_ARGS:-}
+# The build for Blender (no OpenImageIO, its own file writers), for tests/python/test_blender_build.py.
+cmake -S . -B build-nooiio -DCMAKE_BUILD_TYPE=Release -DPython_EXECUTABLE=/usr/bin/python3 -DMESHCOLORS_OIIO=OFF \
+      -DMESHCOLORS_TESTS=OFF -DMESHCOLORS_PYTHON_OUTPUT_DIR="$PWD/build-nooiio/python/meshcolors" >/dev/null
+cmake --build build-nooiio -j"$(nproc)"
+PYTHONPATH="$PWD/python" /usr/bin/python3 -m pytest -q tests --ignore=tests/bpy ${PYTEST_ARGS:-}
+bash scripts/test_bpy.sh
 
 if [[ "${MESHCOLORS_SANITIZE_TESTS:-1}" == 1 ]]; then
   ASAN=${ASAN_BUILD_DIR:-build-asan}

@@ -6,8 +6,9 @@
 # 3.13), and scripts/build_wheels.sh does not call it there.
 #
 #   bash scripts/trixie_root.sh               make/refresh the root, print its path
-#   bash scripts/trixie_root.sh run CMD...    run CMD inside it (as root, /proc /dev /sys mounted,
-#                                             the host's /work and pip's cache not shared)
+#   bash scripts/trixie_root.sh run CMD...    run CMD inside it (as root, /proc /dev /sys mounted;
+#                                             MESHCOLORS_TRIXIE_BIND=DIR[:DIR...] also mounts the
+#                                             host's DIRs at the same paths inside, e.g. the repo)
 set -euo pipefail
 ROOT=${MESHCOLORS_TRIXIE:-$HOME/.cache/meshcolors/trixie}
 MIRROR=${DEBIAN_MIRROR:-http://deb.debian.org/debian}
@@ -71,6 +72,13 @@ mount_all() {  # in the main shell (not a pipeline's subshell), so that cleanup 
   mount_once -t proc proc "$ROOT/proc"
   mount_once --bind /dev "$ROOT/dev"
   mount_once -t sysfs sys "$ROOT/sys"
+  local d
+  IFS=: read -r -a binds <<<"${MESHCOLORS_TRIXIE_BIND:-}"
+  for d in "${binds[@]}"; do
+    [[ -n $d ]] || continue
+    d=$(cd "$d" && pwd)
+    mount_once --bind "$d" "$ROOT$d"
+  done
 }
 
 run_in() {

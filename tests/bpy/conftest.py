@@ -56,11 +56,18 @@ def data_file(model, name):
     pytest.skip("test model %s/%s is absent (looked in tests/data and ../shared/data)" % (model, name))
 
 
-def pytest_report_header(config):
+def _banner():
     if BPY is None:
         return "bpy tier: no bpy in %s (Python %s): not collected" % (sys.executable, sys.version.split()[0])
-    return "bpy tier: Blender %s (official bpy wheel) on Python %s, %s" % (
-        BPY.app.version_string, sys.version.split()[0], sys.executable)
+    import numpy
+    return "bpy tier: Blender %s (official bpy wheel), Python %s, numpy %s" % (
+        BPY.app.version_string, sys.version.split()[0], numpy.__version__)
+
+
+def pytest_sessionstart(session):
+    tr = session.config.pluginmanager.get_plugin("terminalreporter")
+    if tr is not None:
+        tr.write_line(_banner())
 
 
 def extension_zip():
