@@ -62,13 +62,24 @@ def test_zip_builds_and_installs(tmp_path):
     out = subprocess.run([sys.executable, os.path.join(REPO, "scripts", "build_addon.py"), "--out", str(tmp_path)],
                          capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stdout + out.stderr
-    legacy = glob.glob(str(tmp_path / "mesh_colors-*[0-9].zip"))[0]
-    ext = glob.glob(str(tmp_path / "mesh_colors-*-extension.zip"))[0]
+    # one version: CMakeLists.txt's project(VERSION), stamped into bl_info and the manifest
+    import re
+    v = re.search(r"project\(meshcolors VERSION ([0-9.]+)", open(os.path.join(REPO, "CMakeLists.txt")).read()).group(1)
+    legacy = str(tmp_path / ("mesh_colors-%s.zip" % v))
     names = zipfile.ZipFile(legacy).namelist()
     assert "mesh_colors/__init__.py" in names and "mesh_colors/blender_manifest.toml" in names
     assert any(n.startswith("mesh_colors/meshcolors/_core") for n in names)
     assert not any("__pycache__" in n for n in names)
-    assert "blender_manifest.toml" in zipfile.ZipFile(ext).namelist()
+    z = zipfile.ZipFile(legacy)
+    assert '"version": (%s)' % ", ".join(v.split(".")) in z.read("mesh_colors/__init__.py").decode()
+    assert 'version = "%s"' % v in z.read("mesh_colors/blender_manifest.toml").decode()
+    # The 4.2+ extension (core as manylinux wheels) is built where dist/wheels has them and is
+    # tested in official Blender builds by tests/bpy; here only its layout, when it was built.
+    for ext in glob.glob(str(tmp_path / "mesh_colors-*-linux_x64.zip")):
+        en = zipfile.ZipFile(ext).namelist()
+        assert "blender_manifest.toml" in en and "__init__.py" in en
+        assert any(n.startswith("wheels/meshcolors-") and n.endswith(".whl") for n in en), en
+        assert not any(n.startswith("meshcolors/") for n in en)  # no vendored core in the extension
     # install the zip into a throw-away user scripts folder, enable, convert a generated model
     scripts = tmp_path / "user_scripts"
     code = ("import bpy, addon_utils, sys\n"

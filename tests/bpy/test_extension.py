@@ -12,7 +12,7 @@ import warnings
 
 import pytest
 
-from conftest import BPY as bpy, cmake_version, data_file
+from conftest import BPY as bpy, cmake_version, data_file, extension_zip
 
 RENDER = dict(size=96, samples=8, cameras=2)  # a few seconds per render on 2 cores
 PSNR_FLOOR = 40.0
@@ -36,6 +36,28 @@ def spot(addon, name="spot"):
     obj.select_set(True)
     bpy.context.view_layer.objects.active = obj
     return obj
+
+
+def test_zip_layout_and_blenders_own_validation():
+    """The zip is what `blender --command extension build --split-platforms` makes (manifest at
+    the root with [build.generated], the wheels under wheels/, no vendored core), and this
+    Blender's own extension tool validates it."""
+    import tomllib
+    import zipfile
+    z = extension_zip()
+    names = zipfile.ZipFile(z).namelist()
+    manifest = tomllib.loads(zipfile.ZipFile(z).read("blender_manifest.toml").decode())
+    assert manifest["version"] == cmake_version() and manifest["id"] == "mesh_colors"
+    assert manifest["build"]["generated"]["platforms"] == ["linux-x64"]
+    wheels = manifest["wheels"]
+    assert all(w.lstrip("./") in names for w in wheels), (wheels, names)
+    tag = "cp%d%d" % sys.version_info[:2]
+    assert any("-%s-%s-manylinux" % (tag, tag) in w for w in wheels), (tag, wheels)
+    assert not any(n.startswith("meshcolors/") for n in names)
+    cli = os.path.join(bpy.utils.system_resource('SCRIPTS'), "addons_core", "bl_pkg", "cli", "blender_ext.py")
+    out = subprocess.run([sys.executable, cli, "validate", z], capture_output=True, text=True, timeout=120)
+    print(out.stdout.strip())
+    assert out.returncode == 0 and "Success" in out.stdout, out.stdout + out.stderr
 
 
 def test_installed_as_an_extension(addon):
