@@ -7,6 +7,7 @@ cd "$(dirname "$0")/.."
 
 PACKAGES=(cmake g++ make pybind11-dev libglm-dev libopenimageio-dev python3-dev python3-numpy
           python3-pytest python3-hypothesis python3-openimageio googletest libgtest-dev
+          python3-pip python3-venv  # pip wheel / venvs with the system python (Debian 13: 3.13)
           clang libclang-rt-dev)  # the ASan/UBSan and libFuzzer stage of scripts/test.sh
 # (Debian 12 ships libFuzzer and the sanitizer runtimes apart from clang, in libclang-rt-dev.)
 if [[ "${MESHCOLORS_WITH_BLENDER:-1}" == 1 ]]; then PACKAGES+=(blender xvfb xauth); fi
