@@ -85,8 +85,18 @@ build_trixie() {  # 3.13 inside the Debian 13 root
   repair "$(ls "$root"/opt/raw-wheels/meshcolors-*.whl)" "$tag"
 }
 
+up_to_date() {  # tag: a repaired wheel newer than every source file that goes into it
+  local whl; whl=$(ls -t "$OUT"/meshcolors-*-"$1"-*manylinux*.whl 2>/dev/null | head -1)
+  [[ -n $whl && ${MESHCOLORS_WHEELS_REBUILD:-0} != 1 ]] || return 1
+  [[ -z $(find cpp python/meshcolors CMakeLists.txt pyproject.toml -newer "$whl" \
+            \( -name '*.cpp' -o -name '*.h' -o -name '*.py' -o -name '*.pyi' -o -name '*.txt' -o -name '*.toml' \) \
+            -not -name '_version.py' -print -quit) ]] || return 1
+  echo "build_wheels: $(basename "$whl") is up to date (MESHCOLORS_WHEELS_REBUILD=1 rebuilds)"
+}
+
 for v in "${VERSIONS[@]}"; do
   case "$v" in 3.11|3.13) ;; *) echo "build_wheels: $v: only 3.11 and 3.13 are Blender Pythons" >&2; exit 2 ;; esac
+  up_to_date "cp${v/./}" && continue
   if [[ $v == 3.13 && "${MESHCOLORS_CP313_IN_TRIXIE:-auto}" == 1 ]]; then build_trixie; continue; fi
   if py=$(host_python "$v"); then build_host "$v" "$py"; continue; fi
   if [[ $v == 3.13 && "${MESHCOLORS_CP313_IN_TRIXIE:-auto}" != 0 ]]; then build_trixie; continue; fi
