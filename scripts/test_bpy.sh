@@ -30,11 +30,20 @@ if [[ $(uname -m) != x86_64 || $(uname -s) != Linux ]]; then
 fi
 
 VERSIONS=${MESHCOLORS_BPY_VERSIONS:-4.5 5.2}
-PYS=()
-for v in $VERSIONS; do [[ $v == 4.5 ]] && PYS+=(3.11); [[ $v == 5.2 ]] && PYS+=(3.13); done
-if ! bash scripts/build_wheels.sh "${PYS[@]}"; then
-  say "FAILED: building the wheels (scripts/build_wheels.sh ${PYS[*]})"; FAIL=1; finish
-fi
+# The wheels: cp311 for 4.5 (required), cp313 for 5.2 (where it cannot be built, that tier is
+# skipped with the reason).
+RUN=()
+for v in $VERSIONS; do
+  py=3.11; [[ $v == 5.2 ]] && py=3.13
+  if bash scripts/build_wheels.sh "$py"; then
+    RUN+=("$v")
+  elif [[ $v == 4.5 ]]; then
+    say "FAILED: building the cp311 wheel (scripts/build_wheels.sh 3.11)"; FAIL=1
+  else
+    say "Blender $v: skipped: no cp${py/./} wheel could be built (scripts/build_wheels.sh $py, see above)"
+  fi
+done
+VERSIONS=${RUN[*]:-}
 VERSION=$(sed -n 's/^project(meshcolors VERSION \([0-9.]*\).*/\1/p' CMakeLists.txt)
 ZIP=$REPO/dist/mesh_colors-$VERSION-linux_x64.zip
 

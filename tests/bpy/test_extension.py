@@ -23,14 +23,14 @@ def sub(addon, name):
     return importlib.import_module(addon.__name__ + "." + name)
 
 
-def spot(addon, name="spot"):
+def spot(addon, name="spot", model=("spot", "spot_triangulated.obj", "spot_texture.png")):
     before = set(bpy.data.objects)
-    bpy.ops.wm.obj_import(filepath=data_file("spot", "spot_triangulated.obj"))
+    bpy.ops.wm.obj_import(filepath=data_file(model[0], model[1]))
     obj = next(o for o in bpy.data.objects if o not in before)
     obj.name = name
-    img = bpy.data.images.load(data_file("spot", "spot_texture.png"), check_existing=True)
+    img = bpy.data.images.load(data_file(model[0], model[2]), check_existing=True)
     obj.data.materials.clear()
-    obj.data.materials.append(sub(addon, "blender.demo").textured_material("spot source", img))
+    obj.data.materials.append(sub(addon, "blender.demo").textured_material("%s source" % name, img))
     for o in bpy.context.view_layer.objects:
         o.select_set(False)
     obj.select_set(True)
@@ -177,6 +177,17 @@ def test_python_entry_point(scene, addon):
     print("entry point: %s, %d samples, texture PSNR %s" % (f["status"], f["samples"], f.get("texture_psnr")))
     again = mesh_colors.convert_object(obj, method="area", resolution="fixed", fixed_r=3)
     assert again["status"] == "unchanged", again
+
+
+def test_blub_quads_entry_point_and_render(scene, addon, outdir):
+    """blub as quads (kept as quads: (S+1)x(S+1) blocks) through the entry point, rendered."""
+    obj = spot(addon, "blub", ("blub", "blub_quadrangulated.obj", "blub_texture.png"))
+    assert {p.loop_total for p in obj.data.polygons} == {4}
+    f = addon.convert_object(obj, method="area", resolution="fixed", fixed_r=3)
+    assert f["status"] == "done", f
+    rc = sub(addon, "blender.render").render_compare([obj], os.path.join(outdir, "r"), size=64, samples=4, cameras=1)
+    print("blub: %d samples, render PSNR %.2f dB" % (f["samples"], rc["psnr_min"]))
+    assert rc["psnr_min"] >= PSNR_FLOOR, rc
 
 
 def test_mc_attributes_never_the_source_uv(scene, addon):
