@@ -271,3 +271,18 @@ def test_numpy_is_left_alone(addon):
     compat.numpy_aliases_for_old_gltf()
     if bpy.app.version >= (3, 6, 0):
         assert "bool" not in np.__dict__ or np.__dict__["bool"] is not bool
+
+
+def test_no_core_platform_message(addon, monkeypatch):
+    """Windows/macOS users get no wheel: the panel and the operators' tooltip say that no compiled
+    core exists for their platform (not "build it with cmake"); on Linux x86-64 nothing is said."""
+    import platform
+    compat = sub(addon, "compat")
+    assert compat.platform_note() is None  # this machine: Linux x86-64
+    for plat, machine, word in (("win32", "AMD64", "Windows"), ("darwin", "arm64", "macOS")):
+        monkeypatch.setattr(sys, "platform", plat)
+        monkeypatch.setattr(platform, "machine", lambda m=machine: m)
+        note = compat.platform_note()
+        assert note.startswith("No compiled meshcolors core exists for %s" % word), note
+        assert "cmake" not in note.lower()
+    monkeypatch.undo()

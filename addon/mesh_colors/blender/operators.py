@@ -6,6 +6,7 @@ import time
 import bpy
 from bpy.props import BoolProperty, EnumProperty, IntProperty
 
+from .. import compat
 from ..io.core import CoreUnavailable, core_status, load_core
 from . import convert, store
 
@@ -13,7 +14,7 @@ from . import convert, store
 def _core_poll(cls, context):
     ok, msg = core_status()
     if not ok:
-        cls.poll_message_set(msg)
+        cls.poll_message_set(compat.platform_note() or msg)  # no core for this platform: say so
     return ok
 
 
