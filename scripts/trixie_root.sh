@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # A Debian 13 (trixie) root made with debootstrap, for what needs Python 3.13 on a Debian 12
 # machine: the cp313 wheel (Blender 5.1+) and the bpy 5.2 test tier. Kept outside the repository
-# in ${MESHCOLORS_TRIXIE:-~/.cache/meshcolors/trixie} and made once per machine; later calls only
+# in ${MESHCOLORS_TRIXIE:-${MESHCOLORS_CACHE:-~/.cache/meshcolors}/trixie}, made once per machine; later calls only
 # add missing packages. On a Debian 13 machine nothing of this is needed (the host's python3 is
 # 3.13), and scripts/build_wheels.sh does not call it there.
 #
@@ -10,7 +10,7 @@
 #                                             MESHCOLORS_TRIXIE_BIND=DIR[:DIR...] also mounts the
 #                                             host's DIRs at the same paths inside, e.g. the repo)
 set -euo pipefail
-ROOT=${MESHCOLORS_TRIXIE:-$HOME/.cache/meshcolors/trixie}
+ROOT=${MESHCOLORS_TRIXIE:-${MESHCOLORS_CACHE:-$HOME/.cache/meshcolors}/trixie}
 MIRROR=${DEBIAN_MIRROR:-http://deb.debian.org/debian}
 SUDO=""; [[ $(id -u) -ne 0 ]] && SUDO=sudo
 
