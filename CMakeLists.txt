@@ -79,7 +79,9 @@ if(MESHCOLORS_PYTHON)
   pybind11_add_module(_core ${MESHCOLORS_BINDINGS})
   target_link_libraries(_core PRIVATE meshcolors)
   if(MESHCOLORS_STATIC_RUNTIME)
-    target_link_options(_core PRIVATE -static-libstdc++ -static-libgcc -Wl,--exclude-libs,ALL)
+    # --gc-sections drops the unused parts of the static libstdc++ (arc4random@GLIBC_2.36 among
+    # them): the module then needs glibc 2.35 instead of 2.36 when built on Debian 12.
+    target_link_options(_core PRIVATE -static-libstdc++ -static-libgcc -Wl,--exclude-libs,ALL -Wl,--gc-sections)
   endif()
   # The one version number (project(VERSION) above) as meshcolors._version.__version__.
   file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/_version.py.in
