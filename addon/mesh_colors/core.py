@@ -44,17 +44,24 @@ def _package_dirs():
     return dirs
 
 
-def _platform_has_builds():
-    return sys.platform.startswith("linux") and platform.machine().lower() in ("x86_64", "amd64")
+def platform_note():
+    """A sentence for platforms without a compiled core, else None."""
+    machine = platform.machine().lower()
+    if sys.platform.startswith("linux") and machine in ("x86_64", "amd64"):
+        return None
+    where = {"win32": "Windows", "darwin": "macOS"}.get(sys.platform, sys.platform)
+    return ("No compiled meshcolors core exists for %s (%s) yet: this release has one for Linux x86-64 "
+            "only (Blender 4.2+ with Python 3.11 or 3.13, and Debian's Blender 3.4). The add-on cannot "
+            "convert here." % (where, machine or "unknown CPU"))
 
 
 def explain(exc):
     """One sentence for the UI from the import failure."""
     py = "%d.%d" % sys.version_info[:2]
     text = str(exc)
-    if not _platform_has_builds():
-        return ("Mesh Colors has no compiled core for %s %s yet: builds exist for Linux x86-64 only "
-                "(Blender 4.2+ extension with wheels for Python 3.11 and 3.13)." % (sys.platform, platform.machine()))
+    note = platform_note()
+    if note:
+        return note
     other = [v for v in _built_for(_package_dirs()) if v != py]
     if other and isinstance(exc, ImportError) and "_core" in text:
         return ("The compiled 'meshcolors' module was built for Python %s, but this Blender runs Python %s. "

@@ -3,11 +3,8 @@
 
 PYBIND11_MODULE(_core, m) {
   m.doc() = "Mesh colors (Yuksel 2010) and mesh color textures (Yuksel 2017): compiled core";
-#ifdef MESHCOLORS_NO_OIIO
-  m.attr("HAS_OPENIMAGEIO") = false;  // the Blender build: no file reading or writing in the core
-#else
-  m.attr("HAS_OPENIMAGEIO") = true;
-#endif
+  // False in the build for Blender: no image file reading (the writers are the core's own).
+  m.attr("HAS_OPENIMAGEIO") = bool(MESHCOLORS_HAVE_OIIO);
   bind_mesh(m);
   bind_options(m);
   bind_colors(m);

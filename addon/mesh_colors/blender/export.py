@@ -7,10 +7,10 @@ packs them again for 8-bit files (extra texels adjusted, then recomputed from th
 samples), so export right after a conversion, after renaming the object, after saving and
 reloading the .blend, or in another Blender session writes the same bytes.
 
-Into <folder>/<object>/: base.png and atlas.png (8-bit sRGB), chain.exr (half, real mip levels)
-and chain.tif (float, one subimage per level) where the core was built with OpenImageIO;
-without it (the Blender wheel) Blender writes the PNGs and base.exr / atlas.exr are float,
-single-level. Always <object>_mct.json (figures, atlas offsets, level sizes, files).
+Into <folder>/<object>/, by the core's writers (OpenImageIO's, or in the build for Blender its
+own small ones): base.png and atlas.png (8-bit sRGB), chain.exr (half, real mip levels) and
+chain.tif (float, one subimage per level). Always <object>_mct.json (figures, atlas offsets,
+level sizes, files).
 """
 import json
 import os
@@ -20,7 +20,6 @@ import numpy as np
 
 from ..core import require
 from ..io import pipeline
-from ..io.exr import write_exr_numpy
 from . import extract, store
 
 
@@ -49,44 +48,12 @@ def stored_texture(obj, for_files=True):
     return pipeline.repack(md, face_r, samples, options.replace(adjust_8bit=True) if for_files else options)
 
 
-def _png_by_blender(path, rgba8):
-    """An 8-bit RGBA PNG of exactly these codes (row 0 at top), written by Blender."""
-    h, w = rgba8.shape[:2]
-    img = bpy.data.images.new("meshcolors export", w, h, alpha=True)
-    try:
-        img.colorspace_settings.name = "Non-Color"  # the codes are written as they are
-        img.pixels.foreach_set(np.ascontiguousarray(rgba8[::-1], np.float32).ravel() / 255.0)
-        img.filepath_raw = path
-        img.file_format = 'PNG'
-        img.save()
-    finally:
-        bpy.data.images.remove(img)
-
-
-def write_files(mct, folder):
-    """The texture files of one MCT into folder; returns their paths."""
-    mc = require()
-    if mc.HAS_OPENIMAGEIO:
-        return mct.write(folder)
-    os.makedirs(folder, exist_ok=True)
-    files = []
-    for name, container in (("base", "base"), ("atlas", "atlas")):
-        p = os.path.join(folder, name + ".png")
-        _png_by_blender(p, mct.u8(container))
-        files.append(p)
-    for name, image in (("base", mct.level(0)), ("atlas", mct.atlas())):
-        p = os.path.join(folder, name + ".exr")
-        write_exr_numpy(p, image)
-        files.append(p)
-    return files
-
-
 def export_object(obj, folder):
     """Writes the files of one converted object; returns their paths. Raises ValueError (not
     converted, or changed since) and OSError (cannot write)."""
     mct = stored_texture(obj)
     base = bpy.path.clean_name(obj.name)
-    files = list(write_files(mct, os.path.join(folder, base)))
+    files = list(mct.write(os.path.join(folder, base)))
     info = obj[store.PROP]
     meta = {"object": obj.name, "figures": json.loads(info.get("figures", "{}")),
             "atlas_offsets": [[int(x) for x in o] for o in mct.atlas_offsets],

@@ -13,7 +13,7 @@ from . import convert, store
 def _core_poll(cls, context):
     ok, msg = core_status()
     if not ok:
-        cls.poll_message_set(msg)
+        cls.poll_message_set(msg)  # also where no build exists for this platform
     return ok
 
 

@@ -41,7 +41,7 @@ class MESH_COLORS_PT_panel(bpy.types.Panel):
             box = layout.box()
             box.alert = True
             box.label(text="Core not loaded", icon='ERROR')
-            _wrap(box, msg, icon='NONE', width=_chars(context))
+            _wrap(box, msg, icon='NONE', width=_chars(context))  # says so where no build exists
             return
         s = context.scene.mesh_colors
         col = layout.column(align=True)
