@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "meshcolors/meshcolors.h"
+#include "meshcolors/texture.h"
 
 using namespace meshcolors;
 
