@@ -141,5 +141,6 @@ if(MESHCOLORS_FUZZ)
   target_link_options(fuzz_core PRIVATE -fsanitize=fuzzer)
   add_executable(fuzz_image ${CMAKE_CURRENT_SOURCE_DIR}/tests/fuzz/fuzz_image.cpp)
   target_link_libraries(fuzz_image PRIVATE meshcolors meshcolors_oiio)
+  target_include_directories(fuzz_image PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/tests/cpp)  # test_helpers.h
   target_link_options(fuzz_image PRIVATE -fsanitize=fuzzer)
 endif()

@@ -22,6 +22,7 @@
 
 #include "meshcolors/meshcolors.h"
 #include "meshcolors/texture.h"
+#include "test_helpers.h"
 
 using namespace meshcolors;
 
@@ -31,35 +32,26 @@ const char* const kExtensions[] = {".png", ".jpg", ".exr", ".tif", ".tga", ".bmp
 
 // A 2x2 grid of triangles plus one quad, packed once: the texture whose images the fuzz replaces.
 struct Fixture {
-  std::vector<float> positions, uvs;
-  std::vector<uint32_t> sizes, corners;
+  testing::MeshData d;
   Mesh mesh;
   MeshColorTexture texture;
   Fixture() {
     for (int y = 0; y <= 2; ++y)
-      for (int x = 0; x <= 3; ++x) positions.insert(positions.end(), {float(x), float(y), 0.0f});
+      for (int x = 0; x <= 3; ++x) d.positions.insert(d.positions.end(), {float(x), float(y), 0.0f});
     auto id = [](int x, int y) { return uint32_t(y * 4 + x); };
     auto corner = [&](uint32_t v) {
-      corners.push_back(v);
-      uvs.push_back(positions[3 * v] / 3.0f);
-      uvs.push_back(positions[3 * v + 1] / 2.0f);
+      d.corners.push_back(v);
+      d.uvs.push_back(d.positions[3 * v] / 3.0f);
+      d.uvs.push_back(d.positions[3 * v + 1] / 2.0f);
     };
     for (int y = 0; y < 2; ++y)
       for (int x = 0; x < 2; ++x) {
-        sizes.insert(sizes.end(), {3, 3});
+        d.sizes.insert(d.sizes.end(), {3, 3});
         for (uint32_t v : {id(x, y), id(x + 1, y), id(x + 1, y + 1), id(x, y), id(x + 1, y + 1), id(x, y + 1)}) corner(v);
       }
-    sizes.push_back(4);
+    d.sizes.push_back(4);
     for (uint32_t v : {id(2, 0), id(3, 0), id(3, 1), id(2, 1)}) corner(v);
-    MeshInput in;
-    in.positions = positions.data();
-    in.vertex_count = positions.size() / 3;
-    in.face_sizes = sizes.data();
-    in.face_count = sizes.size();
-    in.corner_vertices = corners.data();
-    in.corner_count = corners.size();
-    in.corner_uvs = uvs.data();
-    mesh = build_mesh(in);
+    mesh = build_mesh(d.input());
     std::vector<uint8_t> r(mesh.face_count());
     for (size_t f = 0; f < r.size(); ++f) r[f] = uint8_t(1 + f % 3);
     MeshColors c = allocate_colors(mesh, r.data(), size_t(64) << 20);
