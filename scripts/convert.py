@@ -4,8 +4,9 @@
   blender -b --python scripts/convert.py                 # built-in demo model -> out/demo
 
 INPUT: .obj (+.mtl), .gltf/.glb, .fbx, .ply or .blend. Every mesh whose material has an image on
-Principled Base Color is converted; an .obj without .mtl gets --texture (or the one image beside
-it). Writes OUTDIR/<name>.blend, OUTDIR/mct/ (texture files), OUTDIR/renders/ (Cycles, original
+a Principled BSDF input is converted; an .obj without .mtl gets --texture (or the one image beside
+it). Every other image-textured Principled input (roughness, metallic, normal, emission, ...)
+converts into the same layout, its texture PSNR printed per map. Writes OUTDIR/<name>.blend, OUTDIR/mct/ (texture files), OUTDIR/renders/ (Cycles, original
 and converted from the same cameras), OUTDIR/<name>_figures.json. Exit status 0 when at least one
 object was converted, 2 when none, 1 on an error.
 """
@@ -45,6 +46,8 @@ def _args():
     ap.add_argument("--samples", type=int, default=16, help="Cycles samples per pixel")
     ap.add_argument("--cameras", type=int, default=3)
     ap.add_argument("--no-render", action="store_true")
+    ap.add_argument("--raking", action="store_true",
+                    help="render under a grazing sun and a dim world (shows normal maps) instead of the default light")
     a = ap.parse_args(argv)
     if len(a.paths) > 2:
         ap.error("expected [INPUT] OUTDIR")
@@ -209,7 +212,7 @@ def main():
             t = time.perf_counter()
             summary["renders"] = render.render_compare(converted, os.path.join(a.outdir, "renders"),
                                                        size=a.size, samples=a.samples, cameras=a.cameras,
-                                                       prefix=name)
+                                                       prefix=name, **(render.RAKING if a.raking else {}))
             summary["renders"]["seconds"] = time.perf_counter() - t
     blend = os.path.join(a.outdir, name + ".blend")
     t = time.perf_counter()
@@ -227,6 +230,11 @@ def main():
             n, f.get("samples", 0), f.get("total_seconds", 0), "%.2f" % f["error_psnr"] if "error_psnr" in f else "-",
             "%.1f%%" % (100 * f["mct_texel_efficiency"]) if "mct_texel_efficiency" in f else "-",
             f.get("degenerate_faces", 0)))
+        for m, mf in f.get("maps", {}).items():
+            print("  %-24s map %-22s samples %9d  texture PSNR %s dB" % (
+                "", m, mf.get("samples", 0), "%.2f" % mf["error_psnr"] if mf.get("error_psnr") is not None else "-"))
+        if "stored_bytes" in f:
+            print("  %-24s stored bytes %d (all maps: float32 mesh colors + level-0 textures)" % ("", f["stored_bytes"]))
         for c in f.get("changes", []):
             print("  %-24s %s" % ("", c))
     if summary["renders"]:

@@ -11,6 +11,10 @@
   restores them there only (never on 3.6+, where it would patch numpy for every add-on).
 - 4.1 removed mesh auto smooth: old files and "Shade Auto Smooth" add a "Smooth by Angle"
   geometry-nodes modifier that only marks sharp edges: ``is_harmless_modifier``.
+- 4.0 renamed Principled BSDF inputs (Emission -> Emission Color, Specular -> Specular IOR Level,
+  Clearcoat -> Coat Weight, Sheen -> Sheen Weight): ``PRINCIPLED_MAPS`` / ``principled_input``.
+- 4.1 removed ``Mesh.calc_normals_split`` (corner normals are always there, ``Mesh.corner_normals``):
+  ``corner_normals`` and ``corner_tangents`` read either way.
 """
 import bpy
 
@@ -88,3 +92,56 @@ def is_harmless_modifier(m):
         g = m.node_group
         return g is not None and any(g.name == n or g.name.startswith(n + ".") for n in SMOOTH_GROUPS)
     return False
+
+
+# (label, socket names newest first, colour input): the Principled BSDF inputs whose images are
+# converted (issue 11). Colour inputs keep the image's colour space; the others are data.
+PRINCIPLED_MAPS = (
+    ("Base Color", ("Base Color",), True),
+    ("Alpha", ("Alpha",), False),
+    ("Roughness", ("Roughness",), False),
+    ("Metallic", ("Metallic",), False),
+    ("Emission Color", ("Emission Color", "Emission"), True),
+    ("Specular", ("Specular IOR Level", "Specular"), False),
+    ("Coat", ("Coat Weight", "Clearcoat"), False),
+    ("Sheen", ("Sheen Weight", "Sheen"), False),
+    ("Normal", ("Normal",), False),
+)
+
+
+def principled_input(bsdf, names):
+    """The first input socket of a Principled BSDF named one of `names` (an input socket,
+    never an output of the same name), or None."""
+    for n in names:
+        s = bsdf.inputs.get(n)
+        if s is not None:
+            return s
+    return None
+
+
+def corner_normals(me):
+    """(C, 3) float32 corner ("split") normals as Cycles shades with them."""
+    import numpy as np
+    out = np.empty(len(me.loops) * 3, np.float32)
+    if hasattr(me, "corner_normals"):  # 4.1+
+        me.corner_normals.foreach_get("vector", out)
+    else:
+        me.calc_normals_split()
+        me.loops.foreach_get("normal", out)
+    return out.reshape(-1, 3)
+
+
+def corner_tangents(me, uv_map):
+    """(C, 4) float32 MikkTSpace tangents of one UV map (xyz, bitangent sign), as Cycles computes
+    them for a tangent-space Normal Map node. Raises RuntimeError for n-gons (calc_tangents
+    takes triangles and quads only)."""
+    import numpy as np
+    me.calc_tangents(uvmap=uv_map)
+    try:
+        t = np.empty(len(me.loops) * 3, np.float32)
+        me.loops.foreach_get("tangent", t)
+        sign = np.empty(len(me.loops), np.float32)
+        me.loops.foreach_get("bitangent_sign", sign)
+    finally:
+        me.free_tangents()
+    return np.ascontiguousarray(np.concatenate([t.reshape(-1, 3), sign[:, None]], axis=1))

@@ -152,6 +152,18 @@ level `face_r` (S_f = 2**r), per-edge `edge_r` = min over its faces.)doc")
   }, py::arg("mesh"), py::arg("images"), py::arg("options"), py::arg("face_r") = py::none(),
      py::arg("progress") = py::none());
 
+  m.def("_choose_levels", [](std::shared_ptr<PyMesh> mesh, py::object images, const SampleOptions& options) {
+    std::vector<Image> set = collect(images);
+    py::array_t<uint8_t> out({py::ssize_t(mesh->mesh.face_count())});
+    uint8_t* op = out.mutable_data();
+    {
+      py::gil_scoped_release release;
+      choose_levels(mesh->mesh, set.data(), set.size(), options, op);
+    }
+    return out;
+  }, py::arg("mesh"), py::arg("images"), py::arg("options"),
+     "Per-internal-face levels the options' resolution policy chooses (what sample() would use), (F,) uint8.");
+
   m.def("texture_error", [](std::shared_ptr<PyMesh> mesh, py::object images, const PyColors& colors, int threads) {
     require_same_mesh(*mesh, colors);
     std::vector<Image> set = collect(images);

@@ -70,7 +70,7 @@ def texture_error(mesh: Mesh, images: Union[Image, Sequence[Image]], colors: Mes
 # Mesh color textures: packing, the reference sampler, files; the whole pipeline.
 from .texture import *  # noqa: F401,F403,E402
 from . import texture as _texture  # noqa: E402
-from .pipeline import Conversion, convert  # noqa: E402,F401
+from .pipeline import Conversion, MapConversion, convert, convert_maps, same_layout  # noqa: E402,F401
 from . import demo_model  # noqa: E402,F401 - the built-in default input
 
-__all__ += list(getattr(_texture, "__all__", [])) + ["Conversion", "convert"]
+__all__ += list(getattr(_texture, "__all__", [])) + ["Conversion", "MapConversion", "convert", "convert_maps", "same_layout"]

@@ -113,7 +113,7 @@ def prepare(obj, settings, force=False):
         job.status, job.message = "skipped", "%s: %s" % (obj.name, exc)
         return job
     job.warnings = ["%s: %s" % (obj.name, c) for c in job.changes] + list(job.ex.warnings)
-    job.digest = pipeline.content_hash(job.ex.mesh_data, job.ex.images, settings)
+    job.digest = pipeline.content_hash(job.ex.mesh_data, job.ex.images, settings, job.ex.maps)
     if not force and store.is_current(obj, job.digest):
         job.status = "unchanged"
         job.message = "%s: unchanged since the last conversion (mesh, images and settings), nothing to do" % obj.name
@@ -130,7 +130,7 @@ def run(job):
         job.stage, job.fraction = stage, fraction
         return not job.cancel
     try:
-        job.result = pipeline.convert(job.ex.mesh_data, job.ex.images, job.settings, progress)
+        job.result = pipeline.convert(job.ex.mesh_data, job.ex.images, job.settings, progress, maps=job.ex.maps)
         job.status = "converted"
     except mc.Cancelled:
         job.status, job.message = "cancelled", "%s: cancelled" % job.obj_name
@@ -164,7 +164,16 @@ def finish(job, obj):
     job.message = "%s: %d samples in %.2f s%s" % (
         obj.name, figures.get("samples", 0), figures.get("total_seconds", 0.0),
         (", texture PSNR %.1f dB" % figures["error_psnr"]) if "error_psnr" in figures else "")
+    if len(figures.get("maps", {})) > 1:
+        job.message += "; %d maps (%s), %.1f MB stored" % (len(figures["maps"]), map_summary(figures),
+                                                           figures.get("stored_bytes", 0) / 1e6)
     return figures
+
+
+def map_summary(figures):
+    """"Base Color 45.1 dB, Roughness 52.3 dB, ..." of a conversion's figures."""
+    return ", ".join("%s %s" % (n, ("%.1f dB" % f["error_psnr"]) if f.get("error_psnr") is not None else "-")
+                     for n, f in figures.get("maps", {}).items())
 
 
 def convert_object(obj, force=False, **options):

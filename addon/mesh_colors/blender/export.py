@@ -10,7 +10,8 @@ reloading the .blend, or in another Blender session writes the same bytes.
 Into <folder>/<object>/, by the core's writers (OpenImageIO's, or in the build for Blender its
 own small ones): base.png and atlas.png (8-bit sRGB), chain.exr (half, real mip levels) and
 chain.tif (float, one subimage per level). Always <object>_mct.json (figures, atlas offsets,
-level sizes, files).
+level sizes, files). The other maps of the material (issue 11) go into <folder>/<object> <map>/,
+the same files in the same layout.
 """
 import json
 import os
@@ -23,10 +24,17 @@ from ..io import pipeline
 from . import extract, store
 
 
-def stored_texture(obj, for_files=True):
+def stored_maps(obj):
+    """Names of the other maps a conversion stored (issue 11), in order; [] for base color only."""
+    info = obj.get(store.PROP)
+    return [m["name"] for m in json.loads(info.get("maps", "[]"))] if info is not None else []
+
+
+def stored_texture(obj, for_files=True, map_name=None):
     """The meshcolors.MCT of a converted object, packed again from what is stored: for 8-bit
-    files (for_files) or with the options of the images in the .blend. Raises ValueError when
-    the object was not converted or its mesh changed since."""
+    files (for_files) or with the options of the images in the .blend; map_name: one of
+    stored_maps(obj) instead of the base color. Raises ValueError when the object was not
+    converted, its mesh changed since, or it has no such map."""
     mc = require()
     info = obj.get(store.PROP)
     if info is None or "samples" not in info:
@@ -37,10 +45,15 @@ def stored_texture(obj, for_files=True):
         raise ValueError("%s: the mesh changed since it was converted: convert it again" % obj.name)
     if store.UV_NAME not in me.uv_layers or "mc_r" not in me.attributes:
         raise ValueError("%s: the MeshColors UV map or the mc_r attribute was removed: convert it again" % obj.name)
-    img = bpy.data.images.get(info["samples"])
+    stored = {"samples": info["samples"], "sample_count": info["sample_count"]}
+    if map_name is not None:
+        stored = next((m for m in json.loads(info.get("maps", "[]")) if m["name"] == map_name), None)
+        if stored is None:
+            raise ValueError("%s: no stored map %r (maps: %s)" % (obj.name, map_name, ", ".join(stored_maps(obj)) or "none"))
+    img = bpy.data.images.get(stored["samples"])
     if img is None:
-        raise ValueError("%s: its samples image %r is missing: convert it again" % (obj.name, info["samples"]))
-    samples = store.read_samples(img, int(info["sample_count"]))
+        raise ValueError("%s: its samples image %r is missing: convert it again" % (obj.name, stored["samples"]))
+    samples = store.read_samples(img, int(stored["sample_count"]))
     face_r = np.empty(len(sizes), np.int32)
     me.attributes["mc_r"].data.foreach_get("value", face_r)
     md = pipeline.MeshData(obj.name, pos, sizes, cv, extract.uv_array(me, store.UV_NAME), np.zeros(len(sizes), np.int32))
@@ -60,6 +73,10 @@ def export_object(obj, folder):
             "level_sizes": [[int(x) for x in o] for o in mct.level_sizes],
             "seam_error_u8_base": mct.seam_error(0, "base", u8=True),
             "files": [os.path.basename(f) for f in files]}
+    for name in stored_maps(obj):  # the other maps, same layout: <folder>/<object> <map>/
+        sub = list(stored_texture(obj, map_name=name).write(os.path.join(folder, base + " " + bpy.path.clean_name(name))))
+        meta.setdefault("maps", {})[name] = [os.path.relpath(f, folder) for f in sub]
+        files += sub
     p = os.path.join(folder, base + "_mct.json")
     with open(p, "w") as f:
         json.dump(meta, f, indent=1)

@@ -4,6 +4,7 @@ Mesh arrays come from ``foreach_get`` straight into numpy (no per-element Python
 The base-color image of each material is found by walking upstream from the Principled BSDF's
 "Base Color" input through any chain of nodes (reroutes, Mix, Hue/Saturation, groups are not
 entered) to the first Image Texture node; the chain itself stays in the converted material.
+The other inputs' images (roughness, normal, ...) the same way, in maps.py.
 """
 import numpy as np
 
@@ -68,14 +69,12 @@ def find_principled(mat):
     return None
 
 
-def find_base_color_image(mat):
-    """(principled, image_node) for a material; image_node None when none feeds Base Color."""
-    bsdf = find_principled(mat)
-    if bsdf is None:
-        return None, None
-    sock = bsdf.inputs.get("Base Color")
+def upstream_image(socket):
+    """The first Image Texture node (with an image) upstream of an input socket, breadth-first
+    through any chain of nodes (reroutes, Mix, Hue/Saturation, Separate Color, ...; groups are
+    not entered; coordinate inputs named "Vector" are not followed), or None."""
     seen, queue = set(), []
-    n = _linked_from(sock) if sock is not None else None
+    n = _linked_from(socket) if socket is not None else None
     if n is not None:
         queue.append(n)
     while queue:
@@ -84,13 +83,21 @@ def find_base_color_image(mat):
             continue
         seen.add(n.name)
         if n.type == 'TEX_IMAGE' and n.image is not None:
-            return bsdf, n
+            return n
         for s in n.inputs:
             if s.type in ('RGBA', 'VECTOR', 'VALUE') and s.name not in ("Vector",):
                 m = _linked_from(s)
                 if m is not None:
                     queue.append(m)
-    return bsdf, None
+    return None
+
+
+def find_base_color_image(mat):
+    """(principled, image_node) for a material; image_node None when none feeds Base Color."""
+    bsdf = find_principled(mat)
+    if bsdf is None:
+        return None, None
+    return bsdf, upstream_image(bsdf.inputs.get("Base Color"))
 
 
 def _source(socket):
@@ -384,6 +391,8 @@ class Extracted:
         self.uv_matrices = []      # per slot: 4x4 affine matrix of Mapping nodes (or None)
         self.warnings = []
         self.ngons = 0             # faces with more than 4 sides
+        self.maps = []             # io.pipeline.MapData of the other inputs' images (blender/maps.py)
+        self.map_info = []         # per map: {"name", "nodes" per slot, "normal_nodes", "data", "normal_map"}
 
 
 def count_ngons(me):
@@ -434,8 +443,6 @@ def extract(obj, allow_ngons=False):
         wrap = wrap[0] if wrap[0] == wrap[1] else wrap
         interp = INTERPOLATION.get(node.interpolation, "linear")
         slot_image.append(("img", node.image.name, wrap, alpha_used, interp))
-    if all(n is None for n in ex.slot_nodes):
-        raise Skip("no material has an image texture feeding Principled BSDF Base Color")
     for key in slot_image:
         if key in image_index:
             continue
@@ -469,6 +476,12 @@ def extract(obj, allow_ngons=False):
             uvs[sel] = cache[name][sel]
     ngons = int(np.count_nonzero(sizes > 4))
     ex.ngons = ngons
+    from . import maps  # the other inputs' images (issue 11)
+    ex.maps, ex.map_info, notes = maps.extract_maps(obj, mats, ex.slot_nodes, mi, sizes, uvs, ngons)
+    ex.warnings += ["%s: %s" % (obj.name, n) for n in notes]
+    if all(n is None for n in ex.slot_nodes) and not ex.maps:
+        raise Skip("no material has an image texture feeding a Principled BSDF input (Base Color, Roughness, "
+                   "Normal, ...)")
     if ngons and not allow_ngons:
         raise Skip("%d n-gon(s) (faces with more than 4 sides) and n-gon triangulation is off: "
                    "turn on \"Triangulate n-gons\" or triangulate them first (Face > Triangulate Faces)" % ngons)

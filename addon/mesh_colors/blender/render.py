@@ -27,7 +27,7 @@ def _bounds(objs):
 def _swap(objs, which):
     for o in objs:
         info = o.get(store.PROP)
-        names = list(info["originals"]) if which == "original" else json.loads(info["converted"])
+        names = list(info["originals"]) if which == "original" else json.loads(info[which])
         conv = json.loads(info["converted"])
         for k, slot in enumerate(o.material_slots):
             if k < len(conv) and conv[k]:
@@ -44,9 +44,18 @@ def _load_png(path):
     return a
 
 
-def render_compare(objs, outdir, size=128, samples=16, cameras=3, prefix=None):
+# A grazing sun (10 degrees above the horizon) and a dim world: the light that shows normal maps
+# (under the default sun and white world a bump pattern hardly changes the image).
+RAKING = dict(sun_rotation=(1.4, 0.0, 0.5), sun_energy=5.0, world_strength=0.15)
+
+
+def render_compare(objs, outdir, size=128, samples=16, cameras=3, prefix=None, sun_rotation=(0.6, 0.2, 0.8),
+                   sun_energy=3.0, world_strength=1.0, variant="converted"):
     """Render each camera with the original and with the converted materials; returns a dict
-    with per-camera PSNR (masked to the objects) and the file names."""
+    with per-camera PSNR (masked to the objects) and the file names. The light: one sun
+    (Euler rotation, energy) and a white world of the given strength (RAKING: a grazing sun).
+    variant: the material names of obj["mesh_colors"] to compare with the originals
+    ("converted"; tests compare other variants stored under another key)."""
     scene = bpy.context.scene
     os.makedirs(outdir, exist_ok=True)
     objs = [o for o in objs if o.get(store.PROP) is not None]
@@ -80,13 +89,13 @@ def render_compare(objs, outdir, size=128, samples=16, cameras=3, prefix=None):
     world = bpy.data.worlds.new("MeshColors render world")
     bg = compat.ensure_nodes(world).nodes.get("Background")
     bg.inputs["Color"].default_value = (1, 1, 1, 1)
-    bg.inputs["Strength"].default_value = 1.0
+    bg.inputs["Strength"].default_value = world_strength
     scene.world = world
     created = []
     centre, radius = _bounds(objs)
     sun = bpy.data.objects.new("MeshColors sun", bpy.data.lights.new("MeshColors sun", 'SUN'))
-    sun.data.energy = 3.0
-    sun.rotation_euler = (0.6, 0.2, 0.8)
+    sun.data.energy = sun_energy
+    sun.rotation_euler = sun_rotation
     scene.collection.objects.link(sun)
     created.append(sun)
     out = {"cameras": [], "psnr": [], "files": []}
@@ -104,14 +113,14 @@ def render_compare(objs, outdir, size=128, samples=16, cameras=3, prefix=None):
             cam.data.lens = 50
             scene.camera = cam
             imgs = {}
-            for which in ("original", "converted"):
+            for which in ("original", variant):
                 _swap(objs, which)
                 path = os.path.join(outdir, "%s_cam%d_%s.png" % (prefix, k, which))
                 r.filepath = path
                 bpy.ops.render.render(write_still=True)
                 imgs[which] = _load_png(path)
                 out["files"].append(path)
-            a, b = imgs["original"], imgs["converted"]
+            a, b = imgs["original"], imgs[variant]
             mask = (a[:, :, 3] > 0.5) | (b[:, :, 3] > 0.5)
             p = psnr(a[mask][:, :3] * 255.0, b[mask][:, :3] * 255.0, 255.0) if mask.any() else float("nan")
             out["psnr"].append(p)

@@ -10,7 +10,10 @@ What a converted object gets:
   coordinates, per-face resolution of the colors, and of the block: position in level l is
   u_s / 2^min(l, mc_block_r) + u_d);
 - per material slot with a converted image: a copy of the original material, its base-color Image
-  Texture switched to the MCT image, Linear interpolation, Extend, UV map "MeshColors". The slot is
+  Texture switched to the MCT image, Linear interpolation, Extend, UV map "MeshColors"; the image
+  nodes of its other maps (blender/maps.py) likewise to "MC <object> <map>" (data maps Non-Color,
+  a tangent-space Normal Map node switched to Object Space), each map's samples in
+  "MC <object> <map> samples" (custom property "maps" lists them). The slot is
   switched to an object-linked material, so the mesh's own material list (and the original
   material) are not touched; ``restore`` switches back.
 - custom property "mesh_colors": hash, original material names, image names, figures.
@@ -120,24 +123,49 @@ def store_uv(me, uv):
         uvs[render].active_render = True
 
 
-def converted_material(src, node_name, image, obj_name):
+def converted_material(src, node_name, image, obj_name, extra=()):
+    """A copy of `src` whose image node `node_name` (None: none) reads `image` and each node of
+    `extra` ((node name, image, Normal Map node name or None)) its own image, all on the
+    MeshColors UVs; a Normal Map node of a converted tangent-space map is set to Object Space."""
     mat = src.copy()
     mat.name = "%s MeshColors (%s)" % (src.name, obj_name)
     tree = mat.node_tree
-    node = tree.nodes[node_name]
-    node.image = image
-    node.interpolation = 'Linear'
-    node.extension = 'EXTEND'
-    node.projection = 'FLAT'
+    todo = ([(node_name, image, None)] if node_name is not None else []) + list(extra)
     uvn = tree.nodes.new("ShaderNodeUVMap")
     uvn.uv_map = UV_NAME
     uvn.name = uvn.label = "MeshColors UV"
-    uvn.location = (node.location.x - 220, node.location.y)
-    for link in list(node.inputs["Vector"].links):
-        tree.links.remove(link)
-    tree.links.new(uvn.outputs["UV"], node.inputs["Vector"])
+    first = tree.nodes[todo[0][0]]
+    uvn.location = (first.location.x - 220, first.location.y)
+    for name, img, normal_node in todo:
+        node = tree.nodes[name]
+        node.image = img
+        node.interpolation = 'Linear'
+        node.extension = 'EXTEND'
+        node.projection = 'FLAT'
+        for link in list(node.inputs["Vector"].links):
+            tree.links.remove(link)
+        tree.links.new(uvn.outputs["UV"], node.inputs["Vector"])
+        if normal_node is not None:
+            tree.nodes[normal_node].space = 'OBJECT'
     mat["mesh_colors_source"] = src.name
     return mat
+
+
+def store_maps(obj, result, ex, settings):
+    """Images "MC <object> <map>" and "MC <object> <map> samples" of the other maps (issue 11);
+    returns (per map the stored description, per slot [(node, image, normal node)])."""
+    described, per_slot = [], [[] for _ in obj.material_slots]
+    for m, info in zip(result.maps, ex.map_info):
+        img = float_image("MC %s %s" % (obj.name, m.name), m.level0, half=settings.half_float, data=m.data)
+        smp = samples_image("MC %s %s samples" % (obj.name, m.name), m.samples)
+        smp.use_fake_user = True
+        described.append({"name": m.name, "image": img.name, "samples": smp.name, "sample_count": int(len(m.samples)),
+                          "data": bool(m.data), "normal_map": m.normal_map})
+        for k, node in enumerate(info["nodes"]):
+            if node is not None and k < len(per_slot):
+                nm = info["normal_nodes"][k] if m.normal_map == "tangent" else None
+                per_slot[k].append((node, img, nm))
+    return described, per_slot
 
 
 def store(obj, ex, result, digest, settings):
@@ -160,12 +188,13 @@ def store(obj, ex, result, digest, settings):
     converted = []
     prev_links = json.loads(prev.get("links", "[]")) if prev is not None else []
     links = prev_links or [slot.link for slot in obj.material_slots]
+    described, map_nodes = store_maps(obj, result, ex, settings)
     for k, slot in enumerate(obj.material_slots):
         src, node = ex.materials[k], ex.slot_nodes[k]
-        if src is None or node is None:
+        if src is None or (node is None and not map_nodes[k]):
             converted.append("")
             continue
-        new = converted_material(src, node, img, obj.name)
+        new = converted_material(src, node, img, obj.name, map_nodes[k])
         slot.link = 'OBJECT'
         slot.material = new
         converted.append(new.name)
@@ -189,6 +218,7 @@ def store(obj, ex, result, digest, settings):
         "level_sizes": json.dumps(result.level_sizes),
         "preview_layout": json.dumps({"offsets": result.atlas_offsets}),
         "figures": json.dumps(figures),
+        "maps": json.dumps(described),
     }
     return figures
 

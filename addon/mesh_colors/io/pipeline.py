@@ -36,6 +36,21 @@ class ImageData:
 
 
 @dataclass
+class MapData:
+    """One more map of the mesh (issue 11): a Principled BSDF input's images, sampled into the
+    same layout as the base color. Same faces and corners as the MeshData; its own UVs and face
+    images (each material slot's image node of that input, a constant where a slot has none)."""
+    name: str                    # the inputs it feeds, e.g. "Roughness+Metallic"
+    corner_uvs: np.ndarray       # (C,2) float32
+    face_image: np.ndarray       # (F,) int32 into images
+    images: list                 # ImageData
+    data: bool = False           # numbers, not colours: stored linear, read as Non-Color
+    normal_map: str = ""         # "tangent": decoded with the tangents into object space
+    corner_tangents: np.ndarray = None  # (C,4) MikkTSpace xyz + bitangent sign (tangent maps)
+    corner_normals: np.ndarray = None   # (C,3)
+
+
+@dataclass
 class Settings:
     """What a conversion is asked to do: the core's options plus what only the add-on does."""
     sample: object               # meshcolors.SampleOptions
@@ -77,7 +92,7 @@ def default_settings(**overrides):
     return s
 
 
-def content_hash(mesh_data, images, settings):
+def content_hash(mesh_data, images, settings, maps=()):
     h = hashlib.blake2b(digest_size=20)
     h.update(("v%d|" % PIPELINE_VERSION).encode())
     h.update(settings.key().encode())
@@ -90,6 +105,15 @@ def content_hash(mesh_data, images, settings):
         a = np.ascontiguousarray(im.array)
         h.update(str((a.dtype.str, a.shape, im.colorspace, im.wrap, im.interpolation, im.filter_space)).encode())
         h.update(a.tobytes())
+    for m in maps:
+        h.update(("map|%s|%d|%s" % (m.name, m.data, m.normal_map)).encode())
+        for a in (m.corner_uvs, m.face_image, m.corner_tangents, m.corner_normals):
+            if a is not None:
+                h.update(np.ascontiguousarray(a).tobytes())
+        for im in m.images:
+            a = np.ascontiguousarray(im.array)
+            h.update(str((a.dtype.str, a.shape, im.colorspace, im.wrap, im.interpolation, im.filter_space)).encode())
+            h.update(a.tobytes())
     return h.hexdigest()
 
 
@@ -117,6 +141,18 @@ class Result:
     samples: np.ndarray          # (N,4) float32 the sampled mesh colors (what export packs again)
     figures: dict = field(default_factory=dict)
     texture: object = None       # the meshcolors.MCT (tests compare against its sampler)
+    maps: list = field(default_factory=list)  # MapResult per MapData, same layout as the above
+
+
+@dataclass
+class MapResult:
+    """One more map's result: its level-0 image and samples in the base color's layout."""
+    name: str
+    level0: np.ndarray           # HxWx4 float32, row 0 top
+    samples: np.ndarray          # (N,4) float32
+    data: bool
+    normal_map: str
+    figures: dict
 
 
 def core_mesh(mc, mesh_data, allow_degenerate=False):
@@ -124,9 +160,22 @@ def core_mesh(mc, mesh_data, allow_degenerate=False):
                    face_image=mesh_data.face_image, allow_degenerate=allow_degenerate)
 
 
-def convert(mesh_data, images, settings, progress=None):
-    """meshcolors.convert on the add-on's arrays. progress(fraction, stage) -> False cancels
-    (meshcolors.Cancelled)."""
+def _core_images(mc, images, normal_map=""):
+    extra = {"normal_map": normal_map} if normal_map else {}
+    return [mc.Image(im.array, colorspace=im.colorspace, wrap=im.wrap, interpolation=im.interpolation,
+                     filter_space=im.filter_space, **extra) for im in images]
+
+
+def map_figures(f):
+    """The per-map figures worth a report line."""
+    keys = ("samples", "error_psnr", "error_rmse", "r_max", "r_mean", "mct_width", "mct_height")
+    return {k: f[k] for k in keys if k in f}
+
+
+def convert(mesh_data, images, settings, progress=None, maps=()):
+    """meshcolors.convert on the add-on's arrays (the base color), and with `maps` (MapData)
+    meshcolors.convert_maps: every map in the base color's layout, levels from the most
+    detailed map. progress(fraction, stage) -> False cancels (meshcolors.Cancelled)."""
     mc = require()
     if progress is not None and progress(0.0, "reading") is False:
         raise mc.Cancelled("cancelled before reading")
@@ -136,21 +185,47 @@ def convert(mesh_data, images, settings, progress=None):
         raise ValueError("the core split faces of this mesh (n-gons): triangulate them first")
     if mesh.degenerate_faces >= mesh.face_count:
         raise ValueError("no face has area (all %d faces are zero-area in 3D or in UV)" % mesh.face_count)
-    imgs = [mc.Image(im.array, colorspace=im.colorspace, wrap=im.wrap, interpolation=im.interpolation,
-                     filter_space=im.filter_space) for im in images]
-    conv = mc.convert(mesh, imgs, settings.sample, settings.texture, measure=settings.measure_error,
-                      progress=progress)
-    mct = conv.texture
+    imgs = _core_images(mc, images)
     figures = {"object": mesh_data.name, "method": settings.sample.method,
                "resolution": str(settings.sample.resolution), "degenerate_faces": int(mesh.degenerate_faces)}
+    extra = []
+    if not maps:
+        conv = mc.convert(mesh, imgs, settings.sample, settings.texture, measure=settings.measure_error,
+                          progress=progress)
+    else:
+        todo = [("Base Color", mesh, imgs)]
+        for m in maps:
+            tangents = {} if m.normal_map != "tangent" else dict(corner_tangents=m.corner_tangents,
+                                                                 corner_normals=m.corner_normals)
+            mm = mc.Mesh(mesh_data.positions, mesh_data.face_sizes, mesh_data.corner_vertices, m.corner_uvs,
+                         face_image=m.face_image, allow_degenerate=True, **tangents)
+            todo.append((m.name, mm, _core_images(mc, m.images, m.normal_map)))
+        multi = mc.convert_maps(todo, settings.sample, settings.texture, measure=settings.measure_error,
+                                progress=progress)
+        conv = multi.maps["Base Color"]
+        figures["stored_bytes"] = multi.stored_bytes
+        figures["maps"] = {}
+        for (name, _, _), m in zip(todo, [None] + list(maps)):
+            c = multi.maps[name]
+            mf = map_figures(c.figures())
+            figures["maps"][name] = mf
+            if m is not None:
+                extra.append(MapResult(name=name, level0=c.texture.level(0),
+                                       samples=np.array(c.colors.colors, np.float32), data=m.data,
+                                       normal_map=m.normal_map, figures=mf))
+    mct = conv.texture
     figures.update(conv.figures())
+    if not maps:
+        w, h = (int(v) for v in mct.level_sizes[0])
+        figures["stored_bytes"] = 16 * int(conv.colors.sample_count) + 16 * w * h
+        figures["maps"] = {"Base Color": map_figures(figures)}
     return Result(uv=np.ascontiguousarray(mct.uv), level0=mct.level(0), atlas=mct.atlas(),
                   atlas_offsets=[tuple(int(x) for x in o) for o in mct.atlas_offsets],
                   level_sizes=[tuple(int(x) for x in o) for o in mct.level_sizes],
                   u_s=np.ascontiguousarray(mct.corner_us), u_d=np.ascontiguousarray(mct.face_ud),
                   face_r=np.asarray(conv.colors.face_r).astype(np.int32),
                   block_r=np.asarray(mct.layout_r).astype(np.int32),
-                  samples=np.array(conv.colors.colors, np.float32), figures=figures, texture=mct)
+                  samples=np.array(conv.colors.colors, np.float32), figures=figures, texture=mct, maps=extra)
 
 
 def repack(mesh_data, face_r, samples, texture_options):
