@@ -129,3 +129,29 @@ def test_repack_from_stored_samples_is_deterministic_and_seam_free(tmp_path):
     assert a.seam_error(0, "base", u8=True) <= 1 / 255
     # the unadjusted float texture in the .blend and the 8-bit one share the layout
     assert np.array_equal(a.corner_us, res.u_s) and np.array_equal(a.face_ud, res.u_d)
+
+
+def test_pipeline_maps_share_the_base_color_layout():
+    """Issue 11: a roughness map on its own UVs converts into the base color's blocks; the levels
+    follow the more detailed map; the hash sees the maps; export repacks each map alike."""
+    md = _spot()
+    rng = np.random.default_rng(5)
+    rough = pipeline.ImageData("rough", (rng.random((256, 256, 3)) * 255).astype(np.uint8), colorspace="linear")
+    m = pipeline.MapData("Roughness", (md.corner_uvs * 0.8 + 0.1).astype(np.float32), md.face_image, [rough], data=True)
+    s = pipeline.default_settings(resolution="rmse:1.0")
+    alone = pipeline.convert(md, [_spot_rgb()], s)
+    res = pipeline.convert(md, [_spot_rgb()], s, maps=[m])
+    assert list(res.figures["maps"]) == ["Base Color", "Roughness"] and len(res.maps) == 1
+    assert np.all(res.face_r >= alone.face_r) and np.any(res.face_r > alone.face_r)  # the noisy map is finer
+    r = res.maps[0]
+    assert r.level0.shape == res.level0.shape and len(r.samples) == len(res.samples) and r.data
+    assert res.figures["maps"]["Roughness"]["error_psnr"] > 10
+    assert res.figures["stored_bytes"] == 2 * 16 * (len(res.samples) + res.level0.shape[0] * res.level0.shape[1])
+    stored = pipeline.MeshData("spot", md.positions, md.face_sizes, md.corner_vertices, res.uv,
+                               np.zeros(len(md.face_sizes), np.int32))
+    again = pipeline.repack(stored, res.face_r, r.samples, s.texture)
+    assert np.array_equal(again.level(0), r.level0)
+    h = pipeline.content_hash(md, [_spot_rgb()], s, [m])
+    assert h != pipeline.content_hash(md, [_spot_rgb()], s)
+    m.corner_uvs[0, 0] += 1e-3
+    assert h != pipeline.content_hash(md, [_spot_rgb()], s, [m])
