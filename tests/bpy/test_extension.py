@@ -287,3 +287,39 @@ def test_no_core_platform_message(addon, monkeypatch):
         assert "cmake" not in note.lower()
         assert core.explain(ModuleNotFoundError("No module named 'meshcolors'")) == note  # what the panel shows
     monkeypatch.undo()
+
+
+def test_principled_maps_on_4x_sockets(scene, addon):
+    """Issue 11 on 4.x names (Emission Color, Specular IOR Level, Coat Weight, Sheen Weight: 4.0
+    renamed them) and the 4.1+ corner normals: every input the add-on converts resolves, an image
+    on each is found, the tangents read, and a roughness map converts into the base color's layout."""
+    compat = sub(addon, "compat")
+    maps = sub(addon, "blender.maps")
+    obj = spot(addon)
+    mat = obj.material_slots[0].material
+    tree = mat.node_tree
+    bsdf = sub(addon, "blender.extract").find_principled(mat)
+    for label, names, _ in compat.PRINCIPLED_MAPS:
+        assert compat.principled_input(bsdf, names) is not None, (label, names)
+    img = bpy.data.images.load(data_file("spot", "spot_texture.png"), check_existing=True)
+    for label, names, _ in compat.PRINCIPLED_MAPS[4:8]:
+        t = tree.nodes.new("ShaderNodeTexImage")
+        t.image = img
+        tree.links.new(t.outputs["Color"], compat.principled_input(bsdf, names))
+    found = maps.input_images(bsdf, [], mat.name)
+    assert set(found) == {"Base Color", "Emission Color", "Specular", "Coat", "Sheen"}, found
+    me = obj.data
+    t = compat.corner_tangents(me, me.uv_layers[0].name)
+    n = compat.corner_normals(me)
+    assert t.shape == (len(me.loops), 4) and n.shape == (len(me.loops), 3)
+    assert abs(float(abs(t[:, 3]).mean()) - 1.0) < 1e-6 and abs(float((n * n).sum(1).mean()) - 1.0) < 1e-3
+    for l in list(tree.links):
+        if l.to_node == bsdf and l.to_socket.name != "Base Color":
+            tree.links.remove(l)
+    rough = tree.nodes.new("ShaderNodeTexImage")
+    rough.image = img
+    tree.links.new(rough.outputs["Color"], bsdf.inputs["Roughness"])
+    f = addon.convert_object(obj, resolution=2)
+    assert f["status"] == "done" and list(f["maps"]) == ["Base Color", "Roughness"], f
+    assert f["maps"]["Roughness"]["samples"] == f["maps"]["Base Color"]["samples"]
+    assert sub(addon, "blender.export").stored_maps(obj) == ["Roughness"]

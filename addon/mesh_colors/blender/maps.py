@@ -23,6 +23,11 @@ from ..io.pipeline import MapData
 from . import extract
 
 
+# Modifiers that move vertices (object-space normals do not follow them).
+DEFORMING = {"ARMATURE", "HOOK", "DISPLACE", "SMOOTH", "CORRECTIVE_SMOOTH", "LAPLACIANSMOOTH", "CAST",
+             "SIMPLE_DEFORM", "WARP", "WAVE", "MESH_DEFORM", "LATTICE", "CURVE", "SHRINKWRAP", "SURFACE_DEFORM"}
+
+
 class Found:
     """What feeds one Principled input of one material: the image node, and for Normal the
     Normal Map node and its space."""
@@ -190,6 +195,11 @@ def extract_maps(obj, mats, base_nodes, mi, sizes, base_uvs, ngons):
                                                                               for im in images))
         if tangent:
             m.normal_map = "tangent"
+            deform = sorted({d.type for d in obj.modifiers if d.type in DEFORMING and (d.show_render or d.show_viewport)})
+            if deform or obj.find_armature() is not None or (me.shape_keys is not None and len(me.shape_keys.key_blocks) > 1):
+                warnings.append("the normal map %r is stored in object space (Normal Map node set to Object Space): "
+                                "right on the rest shape only; the deformation (%s) turns the bumps wrong"
+                                % (m.name, ", ".join(deform) or "armature or shape keys"))
             if not ngons:
                 m.corner_tangents, m.corner_normals = _tangent_frame(me, normal_nodes, corner_slot)
         maps.append(m)

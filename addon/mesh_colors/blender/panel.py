@@ -103,6 +103,12 @@ class MESH_COLORS_PT_panel(bpy.types.Panel):
         col.label(text="Seconds: %.3f (sampling %.3f)" % (f.get("total_seconds", 0), f.get("sample_seconds", 0)))
         if "error_psnr" in f:
             col.label(text="Texture PSNR: %.2f dB (RMSE %.2f)" % (f["error_psnr"], f.get("error_rmse", 0)))
+        maps = f.get("maps", {})
+        if len(maps) > 1:  # issue 11: every map of the material, one layout
+            for name, m in maps.items():
+                p = m.get("error_psnr")
+                col.label(text="  %s: %s" % (name, "%.2f dB" % p if p is not None else "-"))
+            col.label(text="Stored: %.1f MB (all maps)" % (f.get("stored_bytes", 0) / 1e6))
         if "mct_texel_efficiency" in f:
             col.label(text="Texel efficiency: %.1f%%" % (100 * f["mct_texel_efficiency"]))
         if "mct_paired_fraction" in f:

@@ -160,10 +160,26 @@ def core_mesh(mc, mesh_data, allow_degenerate=False):
                    face_image=mesh_data.face_image, allow_degenerate=allow_degenerate)
 
 
+def srgb_decode(a):
+    """8-bit or float sRGB codes to linear float32 (the IEC 61966-2-1 curve; alpha as it is)."""
+    x = a.astype(np.float32) / (255.0 if a.dtype == np.uint8 else 1.0)
+    c = x[..., :3] if x.ndim == 3 else x  # colour channels only, alpha stays
+    c[...] = np.where(c <= 0.04045, c / 12.92, ((np.maximum(c, 0) + 0.055) / 1.055) ** 2.4)
+    return np.ascontiguousarray(x)
+
+
 def _core_images(mc, images, normal_map=""):
     extra = {"normal_map": normal_map} if normal_map else {}
-    return [mc.Image(im.array, colorspace=im.colorspace, wrap=im.wrap, interpolation=im.interpolation,
-                     filter_space=im.filter_space, **extra) for im in images]
+    out = []
+    for im in images:
+        array, cs, fs = im.array, im.colorspace, im.filter_space
+        if normal_map and cs == "srgb":
+            # A normal map tagged sRGB (a mistake, but what Blender renders: it decodes the
+            # texels first); the core takes normal maps as data only, so decode here.
+            array, cs, fs = srgb_decode(array), "linear", "linear"
+        out.append(mc.Image(array, colorspace=cs, wrap=im.wrap, interpolation=im.interpolation,
+                            filter_space=fs, **extra))
+    return out
 
 
 def map_figures(f):
