@@ -39,7 +39,9 @@ def test_every_map_converts_into_one_layout(pbr):
     w, h = sizes.pop()
     assert pbr["stored_bytes"] == len(MAPS) * 16 * (samples.pop() + w * h)
     assert pbr["stored_maps"] == MAPS[1:]
-    assert pbr["stored_map_max_diff"] == 0.0  # export packs each map again from its stored samples
+    # export packs each map again from its own stored samples (within half-float rounding, should
+    # the .blend store half), and not from another map's
+    assert pbr["stored_map_max_diff"] <= 2e-3 and pbr["other_map_max_diff"] > 0.05, pbr
     for m in MAPS[1:]:
         assert "pbr " + m.replace(" ", "_") in pbr["export_dirs"], pbr["export_dirs"]
 

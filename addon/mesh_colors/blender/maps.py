@@ -11,10 +11,11 @@ color's layout.
   source is decoded as Blender decodes it, so the render matches whatever its colour space).
 - Tangent-space normal maps: the texels are decoded with the MikkTSpace tangents of the Normal
   Map node's UV map (as Cycles does) into object-space normals, which are stored; the node is
-  switched to Object Space. Object space, not re-encoding for the MeshColors UVs: the MCT's UVs
-  are per-block, so their tangent frame jumps at every block edge and a tangent-space map would
-  need those jumps baked in texel for texel; object space is exact on the static mesh and only
-  wrong under deformation (armatures), which the report warns about.
+  switched to Object Space. Object space, not re-encoding for the MeshColors UVs: mesh colors
+  keep one value per edge and vertex sample, shared by the faces around it, but the MeshColors UVs
+  orient each block on its own, so neighbouring faces have different tangent frames and one
+  tangent-space value cannot serve both; object-space normals are frame-free. They are exact on
+  the rest shape and wrong under deformation (armatures, shape keys), which the report warns about.
 """
 import numpy as np
 

@@ -148,6 +148,8 @@ def main():
     stored = store.image_pixels(img)
     again = np.asarray(export.stored_texture(obj, for_files=False, map_name=name).level(0))
     RESULT["stored_map_max_diff"] = float(np.abs(stored[..., :4] - again).max())
+    base = np.asarray(export.stored_texture(obj, for_files=False).level(0))
+    RESULT["other_map_max_diff"] = float(np.abs(base[..., :3] - again[..., :3]).max())  # a different map
     r = render.render_compare([obj], os.path.join(WORK, "renders"), prefix="pbr", **RENDER)
     RESULT["render_psnr"] = r["psnr"]
     RESULT["render_pixels"] = [c["pixels"] for c in r["cameras"]]
