@@ -110,7 +110,8 @@ size_t byte_limit(py::handle obj) {
 }
 
 std::shared_ptr<PyMesh> make_mesh(py::handle positions, py::handle face_sizes, py::handle corner_vertices,
-                                  py::handle corner_uvs, py::object face_image, bool allow_degenerate) {
+                                  py::handle corner_uvs, py::object face_image, bool allow_degenerate,
+                                  py::object corner_tangents, py::object corner_normals) {
   // build_mesh copies what it keeps (the views below live only for this call), so the caller's
   // arrays may change afterwards without touching the mesh.
   auto pm = std::make_shared<PyMesh>();
@@ -145,6 +146,19 @@ std::shared_ptr<PyMesh> make_mesh(py::handle positions, py::handle face_sizes, p
     }
     in.face_image = image_index.data();
   }
+  py::array tangents, normals;
+  if (corner_tangents.is_none() != corner_normals.is_none())
+    throw Error("corner_tangents and corner_normals go together: give both (the tangent frame) or neither");
+  if (!corner_tangents.is_none()) {
+    tangents = float_rows(corner_tangents, 4, "corner_tangents");
+    normals = float_rows(corner_normals, 3, "corner_normals");
+    for (auto [a, name] : {std::pair<const py::array*, const char*>{&tangents, "corner_tangents"}, {&normals, "corner_normals"}})
+      if (size_t(a->shape(0)) != in.corner_count)
+        throw Error(std::string(name) + " has " + std::to_string(a->shape(0)) + " rows but there are " +
+                    std::to_string(in.corner_count) + " corners");
+    in.corner_tangents = static_cast<const float*>(tangents.data());
+    in.corner_normals = static_cast<const float*>(normals.data());
+  }
   in.allow_degenerate = allow_degenerate;
   {
     py::gil_scoped_release release;
@@ -160,11 +174,29 @@ py::array_t<T> copy_of(const std::vector<T>& v, std::vector<py::ssize_t> shape) 
   return a;
 }
 
-Image image_from_array(py::array a, const std::string& colorspace, py::object wrap,
-                       const std::string& interpolation, const std::string& filter_space) {
+NormalMap parse_normal_map(py::handle obj) {
+  if (obj.is_none()) return NormalMap::None;
+  if (py::isinstance<py::str>(obj) && obj.cast<std::string>() == "tangent") return NormalMap::Tangent;
+  throw Error("normal_map must be None or 'tangent', not " + std::string(py::repr(obj)));
+}
+// colorspace None: sRGB for colors, linear for a normal map (non-color data; an explicit 'srgb'
+// with a normal map is an error, raised by set_normal_map).
+ColorSpace space_for(py::handle colorspace, NormalMap normal_map) {
+  if (colorspace.is_none()) return normal_map == NormalMap::None ? ColorSpace::SRGB : ColorSpace::Linear;
+  return parse_space(colorspace.cast<std::string>());
+}
+
+Image image_from_array(py::array a, py::object colorspace, py::object wrap,
+                       const std::string& interpolation, const std::string& filter_space, py::object normal_map) {
   if (a.ndim() != 2 && a.ndim() != 3) throw Error("an image array must have shape (H, W) or (H, W, C)");
   const int h = int(a.shape(0)), w = int(a.shape(1)), c = a.ndim() == 3 ? int(a.shape(2)) : 1;
-  const ColorSpace space = parse_space(colorspace);
+  const NormalMap kind = parse_normal_map(normal_map);
+  const ColorSpace space = space_for(colorspace, kind);
+  if (kind != NormalMap::None && space == ColorSpace::SRGB) {  // the core's error, before any decoding
+    Image probe;
+    probe.space = space;
+    set_normal_map(probe, kind);
+  }
   Wrap wu, wv;
   parse_wraps(wrap, &wu, &wv);
   const Interpolation interp = parse_interpolation(interpolation);
@@ -185,6 +217,7 @@ Image image_from_array(py::array a, const std::string& colorspace, py::object wr
     im = make_image(f.data(), w, h, c, 0, space, wu);
   }
   im.wrap_v = wv;
+  set_normal_map(im, kind);
   py::gil_scoped_release release;
   set_filtering(im, interp, fs);
   return im;
@@ -222,9 +255,25 @@ change the mesh.
 Faces with more than 4 corners are triangulated (a fan from the first corner when the polygon is
 convex and that fan has no zero-area triangle, else ear clipping in the polygon's plane);
 `face_source` maps internal faces to input faces. Raises ValueError on bad input (NaN/inf, indices out of
-range, a vertex used twice in a face, zero-area faces unless allow_degenerate=True).)doc")
+range, a vertex used twice in a face, zero-area faces unless allow_degenerate=True).
+corner_tangents (C,4) float32 (tangent xyz + bitangent sign: Blender's MikkTSpace loop.tangent and
+loop.bitangent_sign of the UV map the normal maps were painted for) and corner_normals (C,3)
+(the shading normal per corner), keyword-only, both or neither: the tangent frame that images
+with normal_map="tangent" are decoded with. ValueError on a wrong shape, NaN/inf, or only one.)doc")
       .def(py::init(&make_mesh), py::arg("positions"), py::arg("face_sizes"), py::arg("corner_vertices"),
-           py::arg("corner_uvs"), py::arg("face_image") = py::none(), py::arg("allow_degenerate") = false)
+           py::arg("corner_uvs"), py::arg("face_image") = py::none(), py::arg("allow_degenerate") = false,
+           py::kw_only(), py::arg("corner_tangents") = py::none(), py::arg("corner_normals") = py::none())
+      .def_property_readonly("has_tangents", [](const PyMesh& p) { return p.mesh.has_tangents(); })
+      .def_property_readonly("corner_tangents", [](py::object self) -> py::object {
+        const Mesh& m = self.cast<const PyMesh&>().mesh;
+        if (!m.has_tangents()) return py::none();
+        return array_view<float>(m.corner_tangents, {py::ssize_t(m.corner_count), 4}, self);
+      }, "(C,4) float32 tangent xyz + bitangent sign, the mesh's own copy (read-only), or None.")
+      .def_property_readonly("corner_normals", [](py::object self) -> py::object {
+        const Mesh& m = self.cast<const PyMesh&>().mesh;
+        if (!m.has_tangents()) return py::none();
+        return array_view<float>(m.corner_normals, {py::ssize_t(m.corner_count), 3}, self);
+      }, "(C,3) float32 shading normals, the mesh's own copy (read-only), or None.")
       .def_property_readonly("vertex_count", [](const PyMesh& p) { return p.mesh.vertex_count; })
       .def_property_readonly("face_count", [](const PyMesh& p) { return p.mesh.face_count(); },
                              "Internal faces (triangles and quads, after n-gon triangulation).")
@@ -273,14 +322,32 @@ an alpha channel, opaque without, as Cycles shows it), or a pair (u, v) of them 
 "closest" (the texel under the point) or "cubic" (cubic B-spline, Cycles' Cubic/Smart).
 filter_space: "linear" (taps interpolate linear light) or "encoded" (an sRGB image's taps
 interpolate its sRGB codes and decode after, as Cycles filters 8-bit sRGB images; linear images
-ignore it). Texel centres are the same either way. Image.read(path) reads any OpenImageIO format.)doc")
-      .def(py::init(&image_from_array), py::arg("array"), py::arg("colorspace") = "srgb",
-           py::arg("wrap") = "repeat", py::arg("interpolation") = "linear", py::arg("filter_space") = "linear")
+ignore it). Texel centres are the same either way. Image.read(path) reads any OpenImageIO format.
+normal_map: None (colors or data) or "tangent": the texels are tangent-space normals encoded
+0.5 n + 0.5 (linear, Non-Color). Sampling decodes every tap in the mesh's tangent frame
+(Mesh(corner_tangents=..., corner_normals=...)) as Cycles' Normal Map node does and stores
+object-space normals encoded 0.5 n + 0.5 (a Normal Map node in Object Space reads them).
+colorspace None means "srgb", or "linear" for a normal map; "srgb" with a normal map is a ValueError.)doc")
+      .def(py::init(&image_from_array), py::arg("array"), py::arg("colorspace") = py::none(),
+           py::arg("wrap") = "repeat", py::arg("interpolation") = "linear", py::arg("filter_space") = "linear",
+           py::arg("normal_map") = py::none())
+      .def_property_readonly("normal_map", [](const Image& im) -> py::object {
+        if (im.normal_map == NormalMap::Tangent) return py::str("tangent");
+        return py::none();
+      }, "None or 'tangent'.")
       .def_static("read", [](const std::string& path, py::object colorspace, py::object wrap,
-                             const std::string& interpolation, const std::string& filter_space, py::object max_bytes) {
+                             const std::string& interpolation, const std::string& filter_space, py::object max_bytes,
+                             py::object normal_map) {
+        const NormalMap kind = parse_normal_map(normal_map);
         ColorSpace space;
         const ColorSpace* override_space = nullptr;
-        if (!colorspace.is_none()) space = parse_space(colorspace.cast<std::string>()), override_space = &space;
+        if (!colorspace.is_none() || kind != NormalMap::None)
+          space = space_for(colorspace, kind), override_space = &space;
+        if (kind != NormalMap::None && space == ColorSpace::SRGB) {  // the core's error, before reading
+          Image probe;
+          probe.space = space;
+          set_normal_map(probe, kind);
+        }
         Wrap wu, wv;
         parse_wraps(wrap, &wu, &wv);
         const Interpolation interp = parse_interpolation(interpolation);
@@ -289,11 +356,14 @@ ignore it). Texel centres are the same either way. Image.read(path) reads any Op
         py::gil_scoped_release release;
         Image im = read_image(path, override_space, wu, limit);
         im.wrap_v = wv;
+        set_normal_map(im, kind);
         set_filtering(im, interp, fs);
         return im;
       }, py::arg("path"), py::arg("colorspace") = py::none(), py::arg("wrap") = "repeat",
          py::arg("interpolation") = "linear", py::arg("filter_space") = "linear", py::arg("max_bytes") = size_t(8) << 30,
-         "Reads an image file; colorspace None takes it from the file (8/16-bit: sRGB, float: linear). Raises "
+         py::arg("normal_map") = py::none(),
+         "Reads an image file; colorspace None takes it from the file (8/16-bit: sRGB, float: linear; a normal map: "
+         "linear). normal_map as for Image(). Raises "
          "OSError (missing, unreadable, damaged or truncated), MemoryError when its header's size needs more than "
          "max_bytes (checked before anything is allocated).")
       .def_readonly("width", &Image::width)

@@ -16,6 +16,12 @@ inline void to_srgb8(const float* rgba, float out[3]) {
   }
 }
 
+// Linear premultiplied RGBA -> straight codes in [0, 255], no transfer curve (non-color data).
+inline void to_code8(const float* rgba, float out[3]) {
+  const float a = rgba[3];
+  for (int c = 0; c < 3; ++c) out[c] = 255.0f * std::clamp(a > 1e-6f ? rgba[c] / a : 0.0f, 0.0f, 1.0f);
+}
+
 struct ErrorSum {
   double squared = 0;         // over channels, sRGB scale
   double squared_linear = 0;  // over channels, linear light x 255 (what fit minimises)
@@ -26,6 +32,21 @@ struct ErrorSum {
     float a[3], b[3];
     to_srgb8(source_rgba, a);
     to_srgb8(mesh_rgba, b);
+    for (int c = 0; c < 3; ++c) {
+      const double l = 255.0 * (double(source_rgba[c]) - mesh_rgba[c]);
+      squared_linear += w * l * l;
+      const double d = double(a[c]) - b[c];
+      squared += w * d * d;
+      max_abs = std::max(max_abs, std::abs(d));
+    }
+    ++texels;
+    weight += w;
+  }
+  // The same for non-color data (normal maps): straight codes x 255, compared as they are.
+  void add_codes(const float* source_rgba, const float* mesh_rgba, double w = 1.0) {
+    float a[3], b[3];
+    to_code8(source_rgba, a);
+    to_code8(mesh_rgba, b);
     for (int c = 0; c < 3; ++c) {
       const double l = 255.0 * (double(source_rgba[c]) - mesh_rgba[c]);
       squared_linear += w * l * l;

@@ -6,6 +6,7 @@
 #include <string>
 
 #include "error_measure.h"
+#include "normal_map.h"
 #include "raster.h"
 #include "sampling.h"
 
@@ -41,11 +42,24 @@ double face_error(const Mesh& mesh, size_t f, uint32_t S, const Image& image, co
     const float* p = &num[4 * slot_index(size, S, i, j)];
     for (int c = 0; c < 4; ++c) v[c] = p[c];
   };
-  const uint64_t stride = for_each_covered_texel(mesh, f, image, [&](int tx, int ty, double x, double y) {
-    float value[4];
-    evaluate_lattice(size, S, float(x), float(y), Filter::Linear, slot, value);
-    sum.add(&image.texels[(size_t(ty) * image.width + tx) * 4], value);
-  }, kEstimateTexels, kEstimateTexels);
+  uint64_t stride;
+  if (image.normal_map == NormalMap::Tangent) {  // measured as texture_error does: decoded, code scale
+    const FaceTangentFrame frame = face_tangent_frame(mesh, f);
+    stride = for_each_covered_texel(mesh, f, image, [&](int tx, int ty, double x, double y) {
+      float value[4], source[4];
+      evaluate_lattice(size, S, float(x), float(y), Filter::Linear, slot, value);
+      const float* t = &image.texels[(size_t(ty) * image.width + tx) * 4];
+      for (int c = 0; c < 4; ++c) source[c] = t[c];
+      decode_tangent_normal(frame, float(x), float(y), source);
+      sum.add_codes(source, value);
+    }, kEstimateTexels, kEstimateTexels);
+  } else {
+    stride = for_each_covered_texel(mesh, f, image, [&](int tx, int ty, double x, double y) {
+      float value[4];
+      evaluate_lattice(size, S, float(x), float(y), Filter::Linear, slot, value);
+      sum.add(&image.texels[(size_t(ty) * image.width + tx) * 4], value);
+    }, kEstimateTexels, kEstimateTexels);
+  }
   if (sum.texels == 0 && stride != 1) return INFINITY;
   return sum.rmse();
 }
@@ -76,6 +90,7 @@ void validate_images(const Mesh& mesh, const Image* images, size_t image_count) 
     if (size_t(mesh.face_image[f]) >= image_count)
       throw Error("face " + std::to_string(mesh.face_source[f]) + " uses image " + std::to_string(mesh.face_image[f]) +
                   " but only " + std::to_string(image_count) + " images were given");
+  check_normal_maps(mesh, images, image_count);
 }
 
 void choose_levels_with_progress(const Mesh& mesh, const Image* images, size_t image_count, const SampleOptions& o,

@@ -135,6 +135,10 @@ Mesh build_mesh(const MeshInput& in) {
   if (!in.positions || !in.face_sizes || !in.corner_vertices || !in.corner_uvs)
     throw Error("mesh arrays must not be null");
   if (in.position_stride < 3 || in.uv_stride < 2) throw Error("position stride must be >= 3 and UV stride >= 2");
+  if (!in.corner_tangents != !in.corner_normals)
+    throw Error("corner_tangents and corner_normals go together: give both (the tangent frame) or neither");
+  if (in.corner_tangents && (in.tangent_stride < 4 || in.normal_stride < 3))
+    throw Error("tangent stride must be >= 4 and normal stride >= 3");
   if (in.vertex_count >= (size_t(1) << 31) || in.corner_count >= (size_t(1) << 31) / 2)
     throw ResourceError("mesh too large: at most 2^31 vertices and 2^30 corners");
 
@@ -154,6 +158,22 @@ Mesh build_mesh(const MeshInput& in) {
     m.position_storage = std::move(positions);
     m.uv_storage = std::move(uvs);
     m.corner_storage = std::move(corners);
+    if (in.corner_tangents) {  // checked before anything is built on them
+      auto tangents = std::make_shared<std::vector<float>>(4 * in.corner_count);
+      auto normals = std::make_shared<std::vector<float>>(3 * in.corner_count);
+      for (size_t c = 0; c < in.corner_count; ++c) {
+        for (int k = 0; k < 4; ++k) (*tangents)[4 * c + k] = in.corner_tangents[c * in.tangent_stride + k];
+        for (int k = 0; k < 3; ++k) (*normals)[3 * c + k] = in.corner_normals[c * in.normal_stride + k];
+        for (int k = 0; k < 4; ++k)
+          if (!std::isfinite((*tangents)[4 * c + k])) throw Error(at("non-finite tangent at corner", c));
+        for (int k = 0; k < 3; ++k)
+          if (!std::isfinite((*normals)[3 * c + k])) throw Error(at("non-finite normal at corner", c));
+      }
+      m.corner_tangents = tangents->data();
+      m.corner_normals = normals->data();
+      m.tangent_storage = std::move(tangents);
+      m.normal_storage = std::move(normals);
+    }
   }
   m.vertex_count = in.vertex_count;
   m.position_stride = 3;

@@ -58,11 +58,12 @@ double face_weight_scale(const Mesh& mesh, size_t f, const Image& image, Weighti
 // Longest edge of face f in texels of `image`.
 double face_texel_extent(const Mesh& mesh, size_t f, const Image& image);
 
-// Calls visit(slot_indices[], phi[], count, weight, lx, ly) for every quadrature point of face f
-// at S segments: the lattice slots (indices inside the face) whose hats are non-zero there, their
-// values, the point's weight (area element in the chosen measure, never below a tiny positive
-// floor so that faces of zero area still contribute; multiplied by `scale`, see weight_scale)
-// and its texel coordinates in `frame`.
+// Calls visit(slot_indices[], phi[], count, weight, lx, ly, x, y) for every quadrature point of
+// face f at S segments: the lattice slots (indices inside the face) whose hats are non-zero there,
+// their values, the point's weight (area element in the chosen measure, never below a tiny
+// positive floor so that faces of zero area still contribute; multiplied by `scale`, see
+// weight_scale), its texel coordinates in `frame` and its face coordinates (triangle: b1, b2;
+// quad: u, v; what a normal map's tangent frame is interpolated with).
 template <class Visit>
 void for_each_quadrature_point(const Mesh& mesh, size_t f, uint32_t S, const std::vector<QuadPoint>& rule,
                                Weighting weighting, const Image& image, const TexelFrame& frame,
@@ -99,7 +100,7 @@ void for_each_quadrature_point(const Mesh& mesh, size_t f, uint32_t S, const std
           for (const QuadPoint& q : rule) {
             const glm::vec2 p = origin + q.s * a + q.t * b;
             phi[0] = 1 - q.s - q.t, phi[1] = q.s, phi[2] = q.t;
-            visit(slots, phi, 3, cell_area * q.w, p.x, p.y);
+            visit(slots, phi, 3, cell_area * q.w, p.x, p.y, ci * invS + sign * q.s, cj * invS + sign * q.t);
           }
         }
       }
@@ -117,7 +118,7 @@ void for_each_quadrature_point(const Mesh& mesh, size_t f, uint32_t S, const std
         const float fx = float(x), fy = float(y);
         const glm::vec2 uv = (1 - fx) * (1 - fy) * u0 + fx * (1 - fy) * u1 + fx * fy * u2 + (1 - fx) * fy * u3;
         phi[0] = (1 - q.s) * (1 - q.t), phi[1] = q.s * (1 - q.t), phi[2] = q.s * q.t, phi[3] = (1 - q.s) * q.t;
-        visit(slots, phi, 4, std::max(J * inv, tiny) * q.w, uv.x, uv.y);
+        visit(slots, phi, 4, std::max(J * inv, tiny) * q.w, uv.x, uv.y, fx, fy);
       }
     }
 }

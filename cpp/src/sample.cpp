@@ -23,6 +23,8 @@ void clamp_to_source_range(SampleContext& ctx, SampleStats& stats) {
     for (int c = 0; c < 4; ++c) lo[c] = std::min(lo[c], im.min_value[c]), hi[c] = std::max(hi[c], im.max_value[c]);
     if (im.wrap_u == Wrap::Clip || im.wrap_v == Wrap::Clip)  // black outside (alpha 0 or 1)
       for (int c = 0; c < (im.has_alpha ? 4 : 3); ++c) lo[c] = std::min(lo[c], 0.0f);
+    if (im.normal_map != NormalMap::None)  // samples are object-space codes, not the texels' range
+      for (int c = 0; c < 3; ++c) lo[c] = std::min(lo[c], 0.0f), hi[c] = std::max(hi[c], 1.0f);
   }
   size_t clamped = 0;
   for (float* x = ctx.colors.colors.data(), *end = x + ctx.colors.colors.size(); x < end; x += 4)

@@ -13,6 +13,7 @@
 // through the residual) and beats point at every r on spot.
 #include <algorithm>
 
+#include "normal_map.h"
 #include "sampling.h"
 #include "texel_fetch.h"
 
@@ -29,20 +30,28 @@ void integrate_face(const Mesh& mesh, size_t f, uint32_t S, const Image& image, 
   const float* t0 = mesh.uv(mesh.corner(f, 0));
   const TexelFrame frame = texel_frame(image, t0[0], t0[1]);
   float c[4];
-  for_each_quadrature_point(mesh, f, S, *rule.points, options.weighting, image, frame,
-                            [&](const uint64_t* slots, const float* phi, int count, double w, float lx, float ly) {
-    fetch_bilinear(image, frame, lx, ly, c);
-    if (base)
-      for (int k = 0; k < count; ++k)
-        for (int ch = 0; ch < 4; ++ch) c[ch] -= phi[k] * base[4 * slots[k] + ch];
-    const float wf = float(w);
-    for (int k = 0; k < count; ++k) {
-      const float wk = wf * phi[k];
-      float* out = num + 4 * slots[k];
-      for (int ch = 0; ch < 4; ++ch) out[ch] += wk * c[ch];
-      den[slots[k]] += wk;
-    }
-  }, weight_scale);
+  // A normal map decodes each tap in the face's tangent frame (before the base is subtracted:
+  // the base is already decoded); the branch is per face, ordinary images decode nothing.
+  auto integrate = [&](const auto& decode) {
+    for_each_quadrature_point(mesh, f, S, *rule.points, options.weighting, image, frame,
+                              [&](const uint64_t* slots, const float* phi, int count, double w, float lx, float ly,
+                                  float x, float y) {
+      fetch_bilinear(image, frame, lx, ly, c);
+      decode(x, y, c);
+      if (base)
+        for (int k = 0; k < count; ++k)
+          for (int ch = 0; ch < 4; ++ch) c[ch] -= phi[k] * base[4 * slots[k] + ch];
+      const float wf = float(w);
+      for (int k = 0; k < count; ++k) {
+        const float wk = wf * phi[k];
+        float* out = num + 4 * slots[k];
+        for (int ch = 0; ch < 4; ++ch) out[ch] += wk * c[ch];
+        den[slots[k]] += wk;
+      }
+    }, weight_scale);
+  };
+  if (image.normal_map == NormalMap::Tangent) integrate(TangentDecode{face_tangent_frame(mesh, f)});
+  else integrate(NoDecode{});
 }
 
 void hat_integrals(SampleContext& ctx, const float* base_slots, std::vector<float>& b, std::vector<float>& mass) {

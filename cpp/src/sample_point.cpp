@@ -1,5 +1,6 @@
 // The point sampler (SPEC 4): one bilinear tap of the source at each sample's UV in each face
 // that holds it; a sample with several UV images (on a seam, at a vertex) averages its taps.
+#include "normal_map.h"
 #include "sampling.h"
 #include "texel_fetch.h"
 
@@ -23,13 +24,20 @@ void sample_point(SampleContext& ctx) {
         frame.local(image, t[0], t[1], &c[k].x, &c[k].y);
       }
       const float invS = 1.0f / float(S);
-      for (uint32_t j = 0; j <= S; ++j)
-        for (uint32_t i = 0; i <= (size == 3 ? S - j : S); ++i, out += 4) {
-          const float x = float(i) * invS, y = float(j) * invS;
-          const glm::vec2 p = size == 3 ? c[0] + x * (c[1] - c[0]) + y * (c[2] - c[0])
-                                        : (1 - x) * (1 - y) * c[0] + x * (1 - y) * c[1] + x * y * c[2] + (1 - x) * y * c[3];
-          fetch_bilinear(image, frame, p.x, p.y, out);
-        }
+      // A normal map decodes each tap in the face's tangent frame; the branch is per face, and
+      // ordinary images run the loop with a decode that compiles to nothing.
+      auto lattice = [&](const auto& decode) {
+        for (uint32_t j = 0; j <= S; ++j)
+          for (uint32_t i = 0; i <= (size == 3 ? S - j : S); ++i, out += 4) {
+            const float x = float(i) * invS, y = float(j) * invS;
+            const glm::vec2 p = size == 3 ? c[0] + x * (c[1] - c[0]) + y * (c[2] - c[0])
+                                          : (1 - x) * (1 - y) * c[0] + x * (1 - y) * c[1] + x * y * c[2] + (1 - x) * y * c[3];
+            fetch_bilinear(image, frame, p.x, p.y, out);
+            decode(x, y, out);
+          }
+      };
+      if (image.normal_map == NormalMap::Tangent) lattice(TangentDecode{face_tangent_frame(mesh, f)});
+      else lattice(NoDecode{});
     }
   }, &ctx.progress);
   ctx.progress.check();

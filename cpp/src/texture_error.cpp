@@ -1,9 +1,11 @@
 // Texture-space error of a conversion (SPEC 6): every source texel the mesh covers against the
-// mesh colors evaluated (linear) at the same surface point, on the 8-bit sRGB scale.
+// mesh colors evaluated (linear) at the same surface point, on the 8-bit sRGB scale (normal maps:
+// decoded into object space at the texel centre, on the code scale).
 #include <cmath>
 #include <limits>
 
 #include "error_measure.h"
+#include "normal_map.h"
 #include "parallel.h"
 #include "raster.h"
 
@@ -17,6 +19,7 @@ TextureError texture_error(const Mesh& mesh, const Image* images, size_t image_c
     if (size_t(mesh.face_image[f]) >= image_count)
       throw Error("face " + std::to_string(mesh.face_source[f]) + " uses image " + std::to_string(mesh.face_image[f]) +
                   " but only " + std::to_string(image_count) + " images were given");
+  check_normal_maps(mesh, images, image_count);
   std::vector<ErrorSum> per_face(F);
   std::vector<uint64_t> strides(F, 1);
   const float* samples = colors.colors.data();
@@ -26,6 +29,18 @@ TextureError texture_error(const Mesh& mesh, const Image* images, size_t image_c
       const uint32_t size = mesh.face_size(f), S = level_segments(colors.face_r[f]);
       auto slot = [&](uint32_t i, uint32_t j, float v[4]) { slot_value(mesh, colors, samples, f, i, j, v); };
       // Faces over kMaxFaceTexels: a regular subsample, each texel standing for stride^2.
+      if (im.normal_map == NormalMap::Tangent) {  // the texel decoded at its centre, as the samplers do
+        const FaceTangentFrame frame = face_tangent_frame(mesh, f);
+        strides[f] = for_each_covered_texel(mesh, f, im, [&](int tx, int ty, double x, double y) {
+          float value[4], source[4];
+          evaluate_lattice(size, S, float(x), float(y), Filter::Linear, slot, value);
+          const float* t = &im.texels[(size_t(ty) * im.width + tx) * 4];
+          for (int c = 0; c < 4; ++c) source[c] = t[c];
+          decode_tangent_normal(frame, float(x), float(y), source);
+          per_face[f].add_codes(source, value);
+        }, kMaxFaceTexels, kFaceTexelSamples);
+        continue;
+      }
       strides[f] = for_each_covered_texel(mesh, f, im, [&](int tx, int ty, double x, double y) {
         float value[4];
         evaluate_lattice(size, S, float(x), float(y), Filter::Linear, slot, value);

@@ -66,6 +66,14 @@ struct MeshInput {
   const float* corner_uvs = nullptr;  // corner_count UVs, uv_stride floats apart
   size_t uv_stride = 2;
   const int32_t* face_image = nullptr;  // optional: image index per input face (default 0)
+  // Optional, both or neither (for tangent-space normal maps, Image::normal_map): per corner the
+  // tangent xyz and bitangent sign of the UV map the normal maps were painted for (Blender's
+  // MikkTSpace loop.tangent, loop.bitangent_sign), and the shading normal (Blender's corner
+  // normals). Finite values; neither is normalized or checked further (Cycles does not either).
+  const float* corner_tangents = nullptr;  // corner_count x 4, tangent_stride floats apart
+  size_t tangent_stride = 4;
+  const float* corner_normals = nullptr;   // corner_count x 3, normal_stride floats apart
+  size_t normal_stride = 3;
   // Faces of zero area in 3D or in UV throw unless this is set; when set, they are kept with a
   // tiny weight in area integrals (their samples come from their neighbours) and counted.
   bool allow_degenerate = false;
@@ -77,7 +85,8 @@ struct MeshInput {
 // allows it; triangles and quads are kept. Internal face f comes from input face
 // face_source[f]. Throws Error on: an empty mesh, NaN/inf positions or UVs, a corner index out
 // of range, a face using one vertex twice, a face size < 3, sizes not adding up to corner_count,
-// a face_image < 0, and (unless allow_degenerate) faces of zero area in 3D or UV.
+// a face_image < 0, only one of corner_tangents / corner_normals, NaN/inf in them, and (unless
+// allow_degenerate) faces of zero area in 3D or UV.
 struct Mesh {
   // Views of the mesh's own copies of the input arrays (position_stride 3, uv_stride 2); the
   // storage is shared by copies of the Mesh and never changes after build_mesh.
@@ -91,6 +100,11 @@ struct Mesh {
   size_t uv_stride = 2;
   size_t corner_count = 0;
   size_t input_face_count = 0;
+  // The tangent frame per input corner (MeshInput::corner_tangents / corner_normals), 4 and 3
+  // floats per corner; both null when none was given. Internal faces index corners as the UVs do.
+  std::shared_ptr<const std::vector<float>> tangent_storage, normal_storage;
+  const float* corner_tangents = nullptr;
+  const float* corner_normals = nullptr;
 
   // Internal faces (triangles and quads). Face f has corners face_corners[face_first[f] ..
   // face_first[f+1]), indices into the input corner arrays.
@@ -122,6 +136,7 @@ struct Mesh {
   uint32_t vertex(size_t f, uint32_t k) const { return corner_vertices[corner(f, k)]; }
   const float* position(uint32_t v) const { return positions + size_t(v) * position_stride; }
   const float* uv(uint32_t c) const { return corner_uvs + size_t(c) * uv_stride; }
+  bool has_tangents() const { return corner_tangents != nullptr; }
 };
 
 Mesh build_mesh(const MeshInput& input);
@@ -144,6 +159,15 @@ enum class Interpolation { Linear, Closest, Cubic };
 // interpolation), which is what Cycles does with 8-bit sRGB images; float images are filtered in
 // linear light there. Texel centres are the same either way; only in-between taps differ.
 enum class FilterSpace { Linear, Encoded };
+// What an image's texels mean. None: colors or plain data. Tangent: tangent-space normals
+// encoded as c = 0.5 n + 0.5 (linear, non-color). Every sampler decodes each tap of a Tangent
+// image in the mesh's tangent frame (Mesh::corner_tangents) interpolated at the tap's position
+// in its face, as Cycles' Normal Map node does (T, N interpolated from the corners, barycentric
+// or bilinear; B = sign cross(N, T); n = normalize(x T + y B + z N), (x, y, z) = 2c - 1), and
+// stores object-space normals encoded 0.5 n + 0.5 (what a Normal Map node in Object Space
+// reads: normalize(2c - 1)). Alpha passes through (premultiplied: rgb / a is decoded).
+// Samples average decoded normals (the filter) and are not renormalized (normal_map.h says why).
+enum class NormalMap { None, Tangent };
 
 // Copies share the texel storage.
 struct Image {
@@ -154,6 +178,7 @@ struct Image {
   Interpolation interpolation = Interpolation::Linear;
   FilterSpace filter_space = FilterSpace::Linear;  // set through set_filtering()
   ColorSpace space = ColorSpace::Linear;           // of the source values (set by make_image*)
+  NormalMap normal_map = NormalMap::None;          // set through set_normal_map()
   bool has_alpha = false;                          // the source had an alpha channel (2 or 4)
   const float* texels = nullptr;      // width * height * 4, owned by `storage`
   std::shared_ptr<const std::vector<float>> storage;
@@ -190,6 +215,11 @@ Image read_image(const std::string& path, const ColorSpace* space_override, Wrap
 // Sets how taps filter the image: the interpolation and (for FilterSpace::Encoded, which needs
 // an sRGB image: Linear images ignore it) the encoded copy of the texels. Returns the image.
 Image& set_filtering(Image& image, Interpolation interpolation, FilterSpace space);
+
+// Marks the image as a normal map of the given kind (NormalMap says what that means). Throws
+// Error for an sRGB image (normal maps are non-color data: their codes must stay linear).
+// Returns the image.
+Image& set_normal_map(Image& image, NormalMap kind);
 
 // Tap at UV (origin bottom-left), honouring the image's wrap modes, interpolation and filter
 // space. Writes 4 floats (linear light, premultiplied).
@@ -291,6 +321,8 @@ void choose_levels(const Mesh& mesh, const Image* images, size_t image_count,
                    const SampleOptions& options, uint8_t* face_r_out);
 
 // Mesh colors sampled from the images (face f reads images[mesh.face_image[f]]).
+// Tangent normal maps (Image::normal_map) need mesh.has_tangents() (Error otherwise); their
+// samples are object-space normals, clamped to the encoding's range [0, 1].
 // point: one bilinear tap per sample and face, averaged over the faces that share the sample;
 // area: the point samples plus the hat-function average of what they miss (one Jacobi step of
 // the L2 projection; sample_area.cpp says why), clamped to the images' range;
@@ -323,7 +355,11 @@ struct TextureError {
 
 // For every source texel whose centre a face covers in UV space (wrapped into the image), the
 // texel's value against the mesh colors evaluated (linear filter) at the same surface point.
-// Throws Error when the colors do not fit the mesh (check_colors).
+// For a tangent normal map the texel is first decoded with the tangent frame at its centre's
+// surface point into the object-space encoding the samplers store, and the codes are compared
+// as they are (8-bit code scale 255 c, no sRGB curve: the data is non-color) in rmse, psnr and
+// max_abs alike. Throws Error when the colors do not fit the mesh (check_colors) and when a
+// normal map is measured on a mesh without tangents.
 TextureError texture_error(const Mesh& mesh, const Image* images, size_t image_count,
                            const MeshColors& colors, int threads = 0);
 
