@@ -86,3 +86,9 @@ def test_cli_on_the_gltf_prints_every_map(pbr, tmp_path):
     line = next(l for l in proc.stdout.splitlines() if "render PSNR" in l)
     print(line.strip())
     assert min(summary["renders"]["psnr"]) >= FLOOR, line
+
+
+def test_a_material_without_a_base_color_image_converts_its_other_maps(pbr):
+    r = pbr["rough_only"]
+    assert r["status"] == "done", r["message"]
+    assert r["maps"] == ["Base Color", "Roughness"] and r["converted"] and r["on_original_uvs"] == [], r

@@ -156,6 +156,27 @@ def main():
     flat_variant(obj)
     r = render.render_compare([obj], os.path.join(WORK, "renders"), prefix="pbr_flat", variant="flat", **RENDER)
     RESULT["flat_psnr"] = r["psnr"]
+    rough_only(images["rough"])
+
+
+def rough_only(img):
+    """A material whose only image is on Roughness (Base Color a constant): still converted."""
+    bpy.ops.mesh.primitive_uv_sphere_add(segments=16, ring_count=8, radius=1.0, location=(4, 0, 0))
+    obj = bpy.context.active_object
+    obj.name = "rough_only"
+    mat = bpy.data.materials.new("rough_only")
+    mat.use_nodes = True
+    tree = mat.node_tree
+    bsdf = next(n for n in tree.nodes if n.type == 'BSDF_PRINCIPLED')
+    t = tree.nodes.new("ShaderNodeTexImage")
+    t.image = img
+    tree.links.new(t.outputs["Color"], bsdf.inputs["Roughness"])
+    obj.data.materials.append(mat)
+    f = mesh_colors.convert_object(obj, force=True)
+    conv = obj.material_slots[0].material
+    RESULT["rough_only"] = {"status": f["status"], "message": f["message"], "maps": list(f.get("maps", {})),
+                            "converted": conv.name != mat.name,
+                            "on_original_uvs": maps.nodes_on_original_uvs(conv, "MeshColors")}
 
 
 run(main)
