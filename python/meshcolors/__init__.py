@@ -31,7 +31,8 @@ Progress = Optional[Callable[[float], Optional[bool]]]
 @dataclass(frozen=True)
 class ErrorTarget:
     """Resolution policy: per face, the smallest S_f = 2**r (r <= max_r, and no finer than the
-    source's texel density) whose reconstruction RMSE on the 8-bit sRGB scale is at most `rmse`.
+    source's texel density) whose reconstruction RMSE on the 8-bit sRGB scale (a tangent normal
+    map: of its decoded object-space codes, on the 8-bit code scale) is at most `rmse`.
     Faces whose content is flat get S = 1. The same as resolution="rmse:<rmse>"."""
     rmse: float = 2.0
 
@@ -63,7 +64,8 @@ def texture_error(mesh: Mesh, images: Union[Image, Sequence[Image]], colors: Mes
                   threads: int = 0) -> TextureError:
     """Texture-space error (SPEC 6): every source texel whose centre a face covers in UV space,
     against the mesh colors evaluated (linear) at the same surface point, on the 8-bit sRGB
-    scale. Returns a TextureError (rmse, psnr, max_abs, rmse_linear, texels, faces_skipped)."""
+    scale (an image with normal_map="tangent": the texel decoded into object space with the
+    tangent frame at its centre, on the 8-bit code scale). Returns a TextureError (rmse, psnr, max_abs, rmse_linear, texels, faces_skipped)."""
     return _core.texture_error(mesh, images, colors, threads)
 
 

@@ -14,7 +14,16 @@ class Mesh:
     """A validated triangle/quad mesh with UVs and its topology (n-gons fan-triangulated)."""
     def __init__(self, positions: npt.ArrayLike, face_sizes: npt.ArrayLike, corner_vertices: npt.ArrayLike,
                  corner_uvs: npt.ArrayLike, face_image: Optional[npt.ArrayLike] = None,
-                 allow_degenerate: bool = False) -> None: ...
+                 allow_degenerate: bool = False, *, corner_tangents: Optional[npt.ArrayLike] = None,
+                 corner_normals: Optional[npt.ArrayLike] = None) -> None: ...
+    # corner_tangents (C, 4): tangent xyz + bitangent sign (MikkTSpace of the normal maps' UV map);
+    # corner_normals (C, 3): shading normals. Both or neither; for Image(normal_map="tangent").
+    @property
+    def has_tangents(self) -> bool: ...
+    @property
+    def corner_tangents(self) -> Optional[np.ndarray]: ...  # (C, 4) float32 view, or None
+    @property
+    def corner_normals(self) -> Optional[np.ndarray]: ...   # (C, 3) float32 view, or None
     @property
     def vertex_count(self) -> int: ...
     @property
@@ -56,12 +65,17 @@ class Mesh:
 
 class Image:
     """A source texture: linear-light premultiplied RGBA float32, row 0 at the top."""
-    def __init__(self, array: npt.ArrayLike, colorspace: str = "srgb",
+    # colorspace None: "srgb", or "linear" for a normal map ("srgb" with a normal map: ValueError).
+    # normal_map "tangent": tangent-space normals 0.5 n + 0.5, sampled into object-space normals.
+    def __init__(self, array: npt.ArrayLike, colorspace: Optional[str] = None,
                  wrap: Union[str, Tuple[str, str]] = "repeat", interpolation: str = "linear",
-                 filter_space: str = "linear") -> None: ...
+                 filter_space: str = "linear", normal_map: Optional[str] = None) -> None: ...
     @staticmethod
     def read(path: str, colorspace: Optional[str] = None, wrap: Union[str, Tuple[str, str]] = "repeat",
-             interpolation: str = "linear", filter_space: str = "linear") -> "Image": ...
+             interpolation: str = "linear", filter_space: str = "linear", max_bytes: int = 8 << 30,
+             normal_map: Optional[str] = None) -> "Image": ...
+    @property
+    def normal_map(self) -> Optional[str]: ...  # None or "tangent"
     @property
     def width(self) -> int: ...
     @property

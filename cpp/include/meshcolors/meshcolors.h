@@ -294,7 +294,7 @@ struct SampleOptions {
   int fixed_r = 4;             // Policy::Fixed: r for every face
   int max_r = 8;               // cap for Density and ErrorTarget (<= kMaxLevel)
   double density_scale = 1.0;  // Density: S_f >= scale * longest UV edge in source texels
-  double target_rmse = 2.0;    // ErrorTarget: per-face RMSE on the 8-bit sRGB scale
+  double target_rmse = 2.0;    // ErrorTarget: per-face RMSE on the 8-bit sRGB scale (normal maps: code scale)
   double supersample = 1.0;    // area/fit quadrature cells per source texel along a lattice cell
   int max_quadrature = 64;     // cap on quadrature subdivisions per lattice cell edge
   Weighting weighting = Weighting::Texture;
