@@ -7,41 +7,46 @@
 #include <string>
 
 #include "lattice.h"
+#include "mip.h"
 #include "parallel.h"
 
 namespace meshcolors {
 
-namespace {
 
-// Vertex -> its distinct edges (CSR), shared by every level.
-struct VertexEdges {
-  std::vector<uint32_t> first, edges;
-};
-
+// Vertex v's distinct edges: ve.edges[ve.first[v] .. ve.first[v + 1]), ascending.
 VertexEdges vertex_edges(const Mesh& mesh, int threads) {
   const size_t V = mesh.vertex_count;
   VertexEdges ve;
-  ve.first.assign(V + 1, 0);
-  std::vector<std::vector<uint32_t>> per(V);
+  // Each corner names two edges: sorted and deduplicated in place within the vertex's 2 x corners
+  // span of one buffer, then compacted (no per-vertex vectors: 500k of them at 1M triangles).
+  std::vector<uint32_t> span(2 * size_t(mesh.vertex_corner_first[V]));
+  std::vector<uint32_t> count(V);
   parallel_for(V, 1024, threads, [&](size_t begin, size_t end) {
     for (size_t v = begin; v < end; ++v) {
-      std::vector<uint32_t>& edges = per[v];
+      uint32_t* e = span.data() + 2 * size_t(mesh.vertex_corner_first[v]);
+      uint32_t n = 0;
       for (uint32_t c = mesh.vertex_corner_first[v]; c < mesh.vertex_corner_first[v + 1]; ++c) {
-        const uint32_t f = mesh.vertex_corners[c] / 4, k = mesh.vertex_corners[c] % 4, n = mesh.face_size(f);
-        edges.push_back(mesh.face_edges[mesh.face_first[f] + k]);
-        edges.push_back(mesh.face_edges[mesh.face_first[f] + (k + n - 1) % n]);
+        const uint32_t f = mesh.vertex_corners[c] / 4, k = mesh.vertex_corners[c] % 4, m = mesh.face_size(f);
+        e[n++] = mesh.face_edges[mesh.face_first[f] + k];
+        e[n++] = mesh.face_edges[mesh.face_first[f] + (k + m - 1) % m];
       }
-      std::sort(edges.begin(), edges.end());
-      edges.erase(std::unique(edges.begin(), edges.end()), edges.end());
+      std::sort(e, e + n);
+      count[v] = uint32_t(std::unique(e, e + n) - e);
     }
   });
-  for (size_t v = 0; v < V; ++v) ve.first[v + 1] = ve.first[v] + uint32_t(per[v].size());
-  ve.edges.reserve(ve.first[V]);
-  for (auto& e : per) ve.edges.insert(ve.edges.end(), e.begin(), e.end());
+  ve.first.assign(V + 1, 0);
+  for (size_t v = 0; v < V; ++v) ve.first[v + 1] = ve.first[v] + count[v];
+  ve.edges.resize(ve.first[V]);
+  parallel_for(V, 1024, threads, [&](size_t begin, size_t end) {
+    for (size_t v = begin; v < end; ++v) {
+      const uint32_t* e = span.data() + 2 * size_t(mesh.vertex_corner_first[v]);
+      std::copy(e, e + count[v], ve.edges.data() + ve.first[v]);
+    }
+  });
   return ve;
 }
 
-MeshColors downsample(const Mesh& mesh, const MeshColors& fine, const VertexEdges& ve, int threads) {
+MeshColors mip_step(const Mesh& mesh, const MeshColors& fine, const VertexEdges& ve, int threads) {
   const size_t F = mesh.face_count(), E = mesh.edge_count(), V = mesh.vertex_count;
   std::vector<uint8_t> r(F);
   for (size_t f = 0; f < F; ++f) r[f] = fine.face_r[f] ? fine.face_r[f] - 1 : 0;
@@ -83,16 +88,17 @@ MeshColors downsample(const Mesh& mesh, const MeshColors& fine, const VertexEdge
     }
   });
 
-  // Face interiors: the 2D hat on the fine lattice (its boundary read through the edges).
-  const std::vector<uint64_t> offsets = slot_offsets(mesh, fine);
-  std::vector<float> slots(4 * offsets.back());
-  scatter_to_slots(mesh, fine, offsets, in, slots.data(), threads);
+  // Face interiors: the 2D hat on the fine lattice. A coarse interior sample (I, J) sits at
+  // fine (2I, 2J) with 1 <= I, J and I + J < Sc (triangles) or I, J < Sc (quads), so its hat's
+  // neighbours (i +- 1, j +- 1) all have 1 <= i, j and i + j <= S - 1 (triangles) or i, j <= S - 1
+  // (quads): every tap is a fine interior sample, read in place. No slot copy of the lattice
+  // (it was 200 MB, scattered and page-faulted once per level, on spot at r = 6).
   parallel_for(F, 64, threads, [&](size_t begin, size_t end) {
     for (size_t f = begin; f < end; ++f) {
       const uint32_t size = mesh.face_size(f), S = level_segments(fine.face_r[f]), Sc = level_segments(coarse.face_r[f]);
       if (Sc < 2) continue;
-      const float* s = slots.data() + 4 * offsets[f];
-      auto at = [&](uint32_t i, uint32_t j) { return s + 4 * slot_index(size, S, i, j); };
+      const float* s = in + 4 * (fine.face_base() + fine.face_first[f]);
+      auto at = [&](uint32_t i, uint32_t j) { return s + 4 * interior_index(size, S, i, j); };
       float* o = out + 4 * (coarse.face_base() + coarse.face_first[f]);
       for (uint32_t J = 1; J < Sc; ++J)
         for (uint32_t I = 1; I < (size == 3 ? Sc - J : Sc); ++I, o += 4) {
@@ -113,15 +119,13 @@ MeshColors downsample(const Mesh& mesh, const MeshColors& fine, const VertexEdge
   return coarse;
 }
 
-}  // namespace
-
 MeshColors mip_level(const Mesh& mesh, const MeshColors& colors, int level, int threads) {
   if (level < 0 || level > 64) throw Error("mip level " + std::to_string(level) + " is out of range [0, 64]");
   check_colors(mesh, colors);
   if (level == 0) return colors;
   const VertexEdges ve = vertex_edges(mesh, threads);
-  MeshColors current = downsample(mesh, colors, ve, threads);
-  for (int l = 1; l < level; ++l) current = downsample(mesh, current, ve, threads);
+  MeshColors current = mip_step(mesh, colors, ve, threads);
+  for (int l = 1; l < level; ++l) current = mip_step(mesh, current, ve, threads);
   return current;
 }
 

@@ -3,9 +3,12 @@
 // diagonals, and the 8-bit adjustment (the paper's delta iteration) done on the shared sample
 // data, so that every copy of an edge stays identical.
 #include <algorithm>
+#include <array>
 #include <chrono>
+#include <utility>
 #include <cmath>
 
+#include "mip.h"
 #include "texture_internal.h"
 
 namespace meshcolors {
@@ -84,7 +87,10 @@ void adjust(MeshColors& colors, const std::vector<Cell>& cells, const TextureOpt
   if (cells.empty()) return;
   float* s = colors.colors.data();
   const float lo = float(o.adjust_margin), hi = float(1.0 - o.adjust_margin);
-  std::vector<float> before;
+  // The first value of every sample the iteration moves (for the stats), kept as it is first
+  // touched: a full copy of the colors was 192 MB on spot at r = 6 for a few thousand samples.
+  std::vector<uint64_t> seen;  // bit per stored sample, allocated at the first move
+  std::vector<std::pair<uint64_t, std::array<float, 4>>> before;
   int it = 0;
   size_t remaining = 0;
   for (;; ++it) {
@@ -100,11 +106,16 @@ void adjust(MeshColors& colors, const std::vector<Cell>& cells, const TextureOpt
         if (v3 >= 0.0f && v3 <= 1.0f) continue;
         ++remaining;
         if (final_pass) continue;
-        if (before.empty()) before = colors.colors;
+        if (seen.empty()) seen.assign(colors.sample_count() / 64 + 1, 0);
         const float delta = ((v3 > 1.0f ? hi : lo) - v3) / 3.0f;
         auto move = [&](const TexelRef& r, float d) {
           for (int k = 0; k < r.count; ++k) {
-            float& x = s[4 * r.index[k] + ch];
+            const uint64_t i = r.index[k];
+            if (!(seen[i / 64] >> (i % 64) & 1)) {
+              seen[i / 64] |= uint64_t(1) << (i % 64);
+              before.push_back({i, {s[4 * i], s[4 * i + 1], s[4 * i + 2], s[4 * i + 3]}});
+            }
+            float& x = s[4 * i + ch];
             x = std::clamp(x + d, 0.0f, 1.0f);
           }
         };
@@ -120,10 +131,9 @@ void adjust(MeshColors& colors, const std::vector<Cell>& cells, const TextureOpt
   }
   st.adjust_iterations = std::max(st.adjust_iterations, it);
   st.unresolved_extras += remaining;
-  if (before.empty()) return;
-  for (size_t k = 0; k < before.size(); k += 4) {
+  for (const auto& [i, v] : before) {
     float m = 0;
-    for (int c = 0; c < 4; ++c) m = std::max(m, std::fabs(before[k + c] - colors.colors[k + c]));
+    for (int c = 0; c < 4; ++c) m = std::max(m, std::fabs(v[c] - s[4 * i + c]));
     if (m > 0) ++st.adjusted_samples;
     st.max_adjustment = std::max(st.max_adjustment, double(m));
   }
@@ -224,6 +234,7 @@ void fill_texture(const Mesh& mesh, const TextureOptions& o, MeshColors colors, 
   t.level_samples.assign(L + 1, 0);
   t.level_colors.clear();
   t.level_colors.reserve(L + 1);
+  const VertexEdges ve = L > 0 ? vertex_edges(mesh, o.threads) : VertexEdges{};  // once for every level
   for (int l = 0; l <= L; ++l) {
     progress.phase(double(l) / (L + 1), double(l + 1) / (L + 1));
     if (!progress.report(0, 1)) progress.check();
@@ -231,7 +242,7 @@ void fill_texture(const Mesh& mesh, const TextureOptions& o, MeshColors colors, 
     // the adjusted colors), adjusted again: filtering can move a level's extra texels out of
     // range on its own. One step from the level above costs a quarter of the one before.
     const auto tm = std::chrono::steady_clock::now();
-    MeshColors c = l == 0 ? std::move(colors) : mip_level(mesh, t.level_colors[l - 1], 1, o.threads);
+    MeshColors c = l == 0 ? std::move(colors) : mip_step(mesh, t.level_colors[l - 1], ve, o.threads);
     t.stats.mip_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - tm).count();
     if (o.adjust_8bit) adjust(c, level_cells(mesh, c, t, l), o, t.stats);
     write_level(mesh, c, t, *rules, l, o.threads);

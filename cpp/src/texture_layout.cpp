@@ -114,7 +114,9 @@ std::vector<std::pair<int64_t, int64_t>> origins(const std::vector<int64_t>& E, 
 // any level, and u_s stays a multiple of the block's S. Each group's side, row width and origin
 // are the candidates' cheapest by the summed bounding-box areas of all levels; `first` scales the
 // first group's row width (the caller tries several).
-void pack_groups(std::vector<Block>& blocks, int L, double first, bool coarse_first) {
+// Returns the extents of every level of the blocks as placed (exactly what measuring each block
+// gives: every group's far edges move by its origin exactly).
+Extents pack_groups(std::vector<Block>& blocks, int L, double first, bool coarse_first) {
   std::vector<std::pair<size_t, size_t>> groups;
   for (size_t begin = 0; begin < blocks.size();) {
     size_t end = begin;
@@ -179,6 +181,7 @@ void pack_groups(std::vector<Block>& blocks, int L, double first, bool coarse_fi
     q = best_q;
     placed_any = true;
   }
+  return q;
 }
 
 // The atlas: level 0 at the bottom-left, levels 1..L packed around it bottom-left first on a
@@ -224,19 +227,12 @@ void atlas(Placed& p, int L) {
   }
 }
 
-// Extents of every level 0..L of the blocks as placed, the chain (level 0 as large as every
-// level it holds needs: W >> l must hold level l) and the atlas (atlas()).
-Placed measure(const std::vector<Block>& blocks, int L, int64_t max_size) {
+// From the extents of every level 0..L of the blocks as placed (pack_groups()): the chain (level
+// 0 as large as every level it holds needs: W >> l must hold level l) and the atlas (atlas()).
+Placed measure(const Extents& e, int L, int64_t max_size) {
   Placed p;
-  p.w.assign(L + 1, 0);
-  p.h.assign(L + 1, 0);
-  for (const Block& b : blocks)
-    for (int l = 0; l <= L; ++l) {
-      const int lb = std::min<int>(l, b.r);
-      const int64_t S = (int64_t(1) << b.r) >> lb;
-      p.w[l] = std::max(p.w[l], (b.xs >> lb) + b.xd + S + b.cw());
-      p.h[l] = std::max(p.h[l], (b.ys >> lb) + b.yd + S + 1);
-    }
+  p.w = e.w;
+  p.h = e.h;
   p.w0 = p.w[0], p.h0 = p.h[0];
   // A chain level is W >> l: level 0 must hold 2^l times every coarser level's blocks. The chain
   // keeps the levels that fit max_size (level 0 always: the atlas is at least as large).
@@ -263,31 +259,40 @@ struct Layout {
 Layout make_blocks(const Mesh& mesh, const std::vector<uint8_t>& layout_r, const TextureOptions& o) {
   const size_t F = mesh.face_count();
   Layout lay;
-  // Dual graph over triangles.
-  std::vector<std::vector<uint32_t>> nbr(F);
-  for (size_t e = 0; e < mesh.edge_count(); ++e) {
-    const uint32_t b = mesh.edge_side_first[e], n = mesh.edge_side_first[e + 1] - b;
-    // Manifold edges only: a shared diagonal filters bilinearly (not linearly) between the two
-    // faces' inner corners, so a third face on a non-manifold edge would see a seam.
-    if (n != 2) continue;
-    for (uint32_t x = 0; x < n; ++x)
-      for (uint32_t y = x + 1; y < n; ++y) {
-        const uint32_t f = mesh.edge_sides[b + x] / 4, g = mesh.edge_sides[b + y] / 4;
-        if (f == g || mesh.face_size(f) != 3 || mesh.face_size(g) != 3 || layout_r[f] != layout_r[g]) continue;
-        nbr[f].push_back(g);
-        nbr[g].push_back(f);
-      }
-  }
+  // Dual graph over triangles, straight into CSR (count, fill, then each row sorted and
+  // deduplicated in place): per-face vectors were 1M allocations at 1M triangles.
+  auto pairable = [&](uint32_t f, uint32_t g) {
+    return f != g && mesh.face_size(f) == 3 && mesh.face_size(g) == 3 && layout_r[f] == layout_r[g];
+  };
+  // Manifold edges only: a shared diagonal filters bilinearly (not linearly) between the two
+  // faces' inner corners, so a third face on a non-manifold edge would see a seam.
+  auto for_each_pair = [&](auto&& emit) {
+    for (size_t e = 0; e < mesh.edge_count(); ++e) {
+      const uint32_t b = mesh.edge_side_first[e];
+      if (mesh.edge_side_first[e + 1] - b != 2) continue;
+      const uint32_t f = mesh.edge_sides[b] / 4, g = mesh.edge_sides[b + 1] / 4;
+      if (pairable(f, g)) emit(f, g);
+    }
+  };
   std::vector<uint32_t> first(F + 1, 0), adj;
-  for (size_t f = 0; f < F; ++f) {
-    std::sort(nbr[f].begin(), nbr[f].end());
-    nbr[f].erase(std::unique(nbr[f].begin(), nbr[f].end()), nbr[f].end());
-    first[f + 1] = first[f] + uint32_t(nbr[f].size());
+  for_each_pair([&](uint32_t f, uint32_t g) { ++first[f + 1], ++first[g + 1]; });
+  for (size_t f = 0; f < F; ++f) first[f + 1] += first[f];
+  adj.resize(first[F]);
+  {
+    std::vector<uint32_t> fill(first.begin(), first.end() - 1);
+    for_each_pair([&](uint32_t f, uint32_t g) { adj[fill[f]++] = g, adj[fill[g]++] = f; });
+    uint32_t out = 0;
+    for (size_t f = 0; f < F; ++f) {
+      const auto b = adj.begin() + first[f], e = adj.begin() + first[f + 1];
+      std::sort(b, e);
+      const uint32_t n = uint32_t(std::unique(b, e) - b);
+      for (uint32_t k = 0; k < n; ++k) adj[out + k] = b[k];  // forward, out <= first[f]
+      first[f] = out;
+      out += n;
+    }
+    first[F] = out;
+    adj.resize(out);
   }
-  adj.reserve(first[F]);
-  for (size_t f = 0; f < F; ++f) adj.insert(adj.end(), nbr[f].begin(), nbr[f].end());
-  nbr.clear();
-  nbr.shrink_to_fit();
   std::vector<int32_t> mate;
   const uint64_t budget = uint64_t(std::max(o.matching_effort, 1)) * (uint64_t(adj.size()) + F + 1);
   lay.matching_maximum = maximum_matching(first, adj, mate, budget);
@@ -343,11 +348,13 @@ bool place(Layout& lay, const TextureOptions& o) {
     double atlas, base;
   };
   std::vector<Candidate> tried;
-  for (int k = 0; k <= 9; ++k) {
+  // One resolution (one group): the group order does not matter, so the coarse-first half would
+  // repeat the first half exactly (and a repeat never wins the strict comparisons below).
+  const bool one_group = lay.blocks.empty() || lay.blocks.front().r == lay.blocks.back().r;
+  for (int k = 0; k <= (one_group ? 4 : 9); ++k) {
     const double first = 0.6 + 0.2 * (k % 5);
     const bool coarse_first = k >= 5;
-    pack_groups(lay.blocks, lay.L, first, coarse_first);
-    const Placed p = measure(lay.blocks, lay.L, o.max_size);
+    const Placed p = measure(pack_groups(lay.blocks, lay.L, first, coarse_first), lay.L, o.max_size);
     tried.push_back({first, coarse_first, std::max(p.atlas_w, p.atlas_h) <= o.max_size, double(p.atlas_w) * double(p.atlas_h),
                      double(p.w0) * double(p.h0)});
   }
@@ -358,8 +365,7 @@ bool place(Layout& lay, const TextureOptions& o) {
   const Candidate* best = nullptr;
   for (const Candidate& c : tried)
     if (c.fits == any_fits && c.atlas <= best_area * 1.01 && (!best || c.base < best->base)) best = &c;
-  pack_groups(lay.blocks, lay.L, best->first, best->coarse_first);
-  lay.placed = measure(lay.blocks, lay.L, o.max_size);
+  lay.placed = measure(pack_groups(lay.blocks, lay.L, best->first, best->coarse_first), lay.L, o.max_size);
   return any_fits;
 }
 
