@@ -8,6 +8,7 @@
 #include <utility>
 #include <cmath>
 
+#include "big_buffer.h"
 #include "mip.h"
 #include "texture_internal.h"
 
@@ -145,6 +146,7 @@ void write_level(const Mesh& mesh, const MeshColors& colors, MeshColorTexture& t
   img.width = t.level_width[level];
   img.height = t.level_height[level];
   
+  reserve_faulted(img.texels, size_t(img.width) * img.height * 4, threads);
   img.texels.assign(size_t(img.width) * img.height * 4, 0.0f);
   const int W = img.width, H = img.height;
   auto at = [&](int64_t x, int64_t y) -> float* { return &img.texels[(size_t(H - 1 - y) * W + size_t(x)) * 4]; };

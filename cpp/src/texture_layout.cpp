@@ -8,6 +8,7 @@
 #include <string>
 #include <utility>
 
+#include "big_buffer.h"
 #include "texture_internal.h"
 
 namespace meshcolors {
@@ -491,7 +492,14 @@ MeshColorTexture pack_texture(const Mesh& mesh, const MeshColors& input, const T
   validate(mesh, input, o);
   Progress progress(&o.progress);
   MeshColorTexture t;
-  MeshColors colors = input;
+  MeshColors colors;  // = input, the big storage faulted in by all threads (big_buffer.h)
+  colors.vertex_count = input.vertex_count;
+  colors.face_r = input.face_r;
+  colors.edge_r = input.edge_r;
+  colors.edge_first = input.edge_first;
+  colors.face_first = input.face_first;
+  reserve_faulted(colors.colors, input.colors.size(), o.threads);
+  colors.colors.assign(input.colors.begin(), input.colors.end());
   TextureStats st;
   Layout lay;
   // Blocks at the faces' own resolution (SPEC 5: a face that reaches vertex colors early keeps its
