@@ -125,16 +125,27 @@ def measure_spot(threads, repeat=3):
     rows = []
     for res in ("2", "3", "4", "5", "6", "density"):
         colors = mc.sample(mesh, [image], method="point", resolution=res, threads=threads)
-        best = float("inf")
+        best, best_cpu = float("inf"), float("inf")
         for _ in range(repeat):
+            mct = None
+            c = time.process_time()
             t = time.perf_counter()
             mct = mc.pack(mesh, colors, threads=threads)
             best = min(best, time.perf_counter() - t)
+            best_cpu = min(best_cpu, time.process_time() - c)
         st = mct.stats
+        # The floor beside it, same run: one thread writing as many fresh bytes as the pack's output
+        # holds (every level's float image and level colors), as numpy allocates and fills them.
+        floats = sum(int(w) * int(h) * 4 for w, h in mct.level_sizes) + 4 * int(colors.sample_count) * 4 // 3
+        t = time.perf_counter()
+        np.full(floats, 0.5, np.float32)
+        floor = time.perf_counter() - t
         rows.append({"resolution": res, "samples": int(colors.sample_count), "levels": int(mct.levels),
-                     "pack_seconds": best, "fill_seconds": st.fill_seconds, "mip_seconds": st.mip_seconds,
+                     "pack_seconds": best, "pack_cpu_seconds": best_cpu, "output_mib": floats * 4 / 2**20,
+                     "write_output_seconds": floor, "fill_seconds": st.fill_seconds, "mip_seconds": st.mip_seconds,
                      "pairing_seconds": st.pairing_seconds, "layout_seconds": st.layout_seconds})
-    return {"threads": threads, "rows": rows, "rss_peak_mib": rss_mib()}
+        del mct
+    return {"threads": threads, "rows": rows, "rss_peak_mib": rss_mib(), "load": os.getloadavg()[0]}
 
 
 def child(spec, timeout=900):
@@ -176,7 +187,9 @@ def goals(spot=None, large=None):
     figures = (f"spot r = 6: {rows['6']['samples']} samples, pack {r6:.3f} s (goal <= {GOAL5_SECONDS} s); pack ~ samples^k, "
                f"k = {k:.2f} over r = 2..6 (goal <= {GOAL5_EXPONENT}); " +
                ", ".join(f"r={r['resolution']} {r['pack_seconds'] * 1e3:.0f} ms" for r in spot["rows"]) +
-               f"; {spot['threads']} threads")
+               f"; {spot['threads']} threads; r = 6 CPU {rows['6']['pack_cpu_seconds']:.3f} s; beside it, one thread writing "
+               f"its {rows['6']['output_mib']:.0f} MiB of output took {rows['6']['write_output_seconds']:.3f} s "
+               f"(load {spot['load']:.1f})")
     out.append(("5. packing: spot r = 6 <= 0.3 s, growth ~ linear", r6 <= GOAL5_SECONDS and k <= GOAL5_EXPONENT, figures))
     total = large["sample_seconds"] + large.get("pack_seconds", float("nan"))
     peak = large["rss_peak_mib"]
@@ -236,9 +249,11 @@ def main():
     if not a.skip_spot:
         spot = child({"kind": "spot", "threads": a.threads})
         result["spot"] = spot
-        lines += ["| spot resolution | samples | levels | pack s | fill s | mip s | ns/sample |", "|---|---|---|---|---|---|---|"]
-        lines += [f"| {r['resolution']} | {r['samples']} | {r['levels']} | {r['pack_seconds']:.3f} | {r['fill_seconds']:.3f} | "
-                  f"{r['mip_seconds']:.3f} | {r['pack_seconds'] / r['samples'] * 1e9:.0f} |" for r in spot["rows"]]
+        lines += ["| spot resolution | samples | levels | pack s | pack CPU s | fill s | mip s | ns/sample | output MiB | "
+                  "writing it, 1 thread, s |", "|---|---|---|---|---|---|---|---|---|---|"]
+        lines += [f"| {r['resolution']} | {r['samples']} | {r['levels']} | {r['pack_seconds']:.3f} | {r['pack_cpu_seconds']:.3f} | "
+                  f"{r['fill_seconds']:.3f} | {r['mip_seconds']:.3f} | {r['pack_seconds'] / r['samples'] * 1e9:.0f} | "
+                  f"{r['output_mib']:.0f} | {r['write_output_seconds']:.3f} |" for r in spot["rows"]]
         lines.append("")
         print("\n".join(lines[-len(spot["rows"]) - 3:]), flush=True)
     if not a.skip_large:

@@ -159,19 +159,45 @@ void write_level(const Mesh& mesh, const MeshColors& colors, MeshColorTexture& t
       int64_t x0, y0;
       lattice_texel(mesh, t, f, level, 0, 0, &x0, &y0);
       const FacePlacement& p = t.faces[f];
-      for (uint32_t j = 0; j <= S; ++j)
-        for (uint32_t i = 0; i <= (size == 3 ? S - j : S); ++i) {
-          // The shared diagonal is written once, by the pair's first face (same values).
-          if (p.shared_edge >= 0 && (p.shared_edge == 0 ? j == 0 : p.shared_edge == 1 ? i + j == S : i == 0)) continue;
-          float* out = at(x0 + int64_t(i) * p.d1[0] + int64_t(j) * p.d2[0], y0 + int64_t(i) * p.d1[1] + int64_t(j) * p.d2[1]);
-          const bool inside = i > 0 && j > 0 && (size == 3 ? i + j < S : (i < S && j < S));
-          if (direct && inside) {  // interior samples map one to one, in the face's own order
-            const float* v = interior + 4 * interior_index(size, S, i, j);
-            for (int c = 0; c < 4; ++c) out[c] = v[c];
-          } else {
-            texel_value(texel_ref(mesh, colors, f, S, i, j), colors.colors.data(), out);
-          }
+      auto boundary = [&](uint32_t i, uint32_t j) {
+        // The shared diagonal is written once, by the pair's first face (same values).
+        if (p.shared_edge >= 0 && (p.shared_edge == 0 ? j == 0 : p.shared_edge == 1 ? i + j == S : i == 0)) return;
+        float* out = at(x0 + int64_t(i) * p.d1[0] + int64_t(j) * p.d2[0], y0 + int64_t(i) * p.d1[1] + int64_t(j) * p.d2[1]);
+        if (!direct) return texel_value(texel_ref(mesh, colors, f, S, i, j), colors.colors.data(), out);
+        // texel_ref() at the face's own lattice is its sample_ref() with the same weights; the
+        // same sums as texel_value(), without building the eight-entry TexelRef per texel.
+        const SampleRef r = sample_ref(mesh, colors, f, i, j);
+        const float* samples = colors.colors.data();
+        for (int c = 0; c < 4; ++c) out[c] = 0;
+        for (int k = 0; k < r.count; ++k)
+          for (int c = 0; c < 4; ++c) out[c] += r.weight[k] * samples[4 * r.index[k] + c];
+      };
+      if (!direct) {  // a coarser face lattice: every texel interpolated
+        for (uint32_t j = 0; j <= S; ++j)
+          for (uint32_t i = 0; i <= (size == 3 ? S - j : S); ++i) boundary(i, j);
+        continue;
+      }
+      // Boundary texels (rows j = 0 and, for quads, j = S; both ends of the others)...
+      for (uint32_t j = 0; j <= S; ++j) {
+        const uint32_t last = size == 3 ? S - j : S;
+        if (j == 0 || (size == 4 && j == S)) {
+          for (uint32_t i = 0; i <= last; ++i) boundary(i, j);
+        } else {
+          boundary(0, j);
+          if (last > 0) boundary(last, j);
         }
+      }
+      // ...then the interior, whose samples map one to one in the face's own order: a row of
+      // the lattice is a run of texels a fixed stride apart (d1 in texels; y up, rows top-down).
+      const ptrdiff_t step = 4 * (ptrdiff_t(p.d1[0]) - ptrdiff_t(p.d1[1]) * W);
+      for (uint32_t j = 1; j + 1 <= S; ++j) {
+        const uint32_t last = size == 3 ? S - j - 1 : S - 1;  // interior i = 1 .. last
+        if (last < 1) continue;
+        float* out = at(x0 + p.d1[0] + int64_t(j) * p.d2[0], y0 + p.d1[1] + int64_t(j) * p.d2[1]);
+        const float* v = interior + 4 * interior_index(size, S, 1, j);
+        for (uint32_t i = 1; i <= last; ++i, out += step, v += 4)
+          for (int c = 0; c < 4; ++c) out[c] = v[c];
+      }
     }
   });
   // Boundary texels between two samples of a coarser edge (for the 8-bit re-rounding).
