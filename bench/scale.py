@@ -91,8 +91,17 @@ def measure(n, size, r, method, threads, pack):
     options = mc.SampleOptions(threads=threads) if method is None else mc.SampleOptions(method=method, threads=threads)
     if r is not None:
         options.resolution = str(r)
+    # The goal's memory bound as the sampler's own working-memory limit: a policy that asks for
+    # more (density at this face count: r = 4, about 128M samples) is refused up front instead of
+    # swapping the machine; the row then says so.
+    options.max_bytes = int(GOAL6_MIB) << 20
     t = time.perf_counter()
-    colors = mc.sample(mesh, [image], options)
+    try:
+        colors = mc.sample(mesh, [image], options)
+    except MemoryError as e:
+        return {"n": n, "faces": int(mesh.face_count), "texels": size * size, "r": r, "method": options.method,
+                "resolution": options.resolution, "threads": threads, "error": str(e), "rss_loaded_mib": loaded,
+                "rss_peak_mib": rss_mib()}
     t_sample = time.perf_counter() - t
     after_sample = rss_mib()
     row = {"n": n, "faces": int(mesh.face_count), "texels": size * size, "r": r, "method": options.method,
@@ -191,6 +200,11 @@ def goals(spot=None, large=None):
                f"its {rows['6']['output_mib']:.0f} MiB of output took {rows['6']['write_output_seconds']:.3f} s "
                f"(load {spot['load']:.1f})")
     out.append(("5. packing: spot r = 6 <= 0.3 s, growth ~ linear", r6 <= GOAL5_SECONDS and k <= GOAL5_EXPONENT, figures))
+    if "error" in large:
+        out.append(("6. scale: 1M triangles + 4096^2, sample + pack <= 2 s, peak < 2 GiB", False,
+                    f"{large['faces']} triangles, resolution {large['resolution']}, {large['method']}: sampling refused at "
+                    f"max_bytes = {GOAL6_MIB:.0f} MiB: {large['error']}"))
+        return out
     total = large["sample_seconds"] + large.get("pack_seconds", float("nan"))
     peak = large["rss_peak_mib"]
     figures = (f"{large['faces']} triangles, {int(np.sqrt(large['texels']))}^2 texture, resolution {large['resolution']}, "
@@ -259,6 +273,11 @@ def main():
     if not a.skip_large:
         big = run_case(a.n, a.size, a.r, a.method, a.threads, True)
         result["large"] = big
+    if "large" in result and "error" in result["large"]:
+        lines += [f"large: {big['faces']} triangles, {a.size}x{a.size} texture, {big['method']} at {big['resolution']}: "
+                  f"{big['error']}", ""]
+        print(lines[-2], flush=True)
+    elif "large" in result:
         total = big["sample_seconds"] + big["pack_seconds"]
         stages = ", ".join(f"{k} {v:.2f} s" for k, v in big["pack_stages"].items())
         lines += [f"large: {big['faces']} triangles, {a.size}x{a.size} texture, {big['method']} at {big['resolution']}, "

@@ -156,12 +156,17 @@ Extents pack_groups(std::vector<Block>& blocks, int L, double first, bool coarse
     double best_cost = -1;
     Option best{};
     Extents best_q(L);
-    for (const auto& [is_top, row_width] : shapes) {
+    size_t best_shape = 0;
+    for (size_t shape = 0; shape < shapes.size(); ++shape) {
+      const auto& [is_top, row_width] = shapes[shape];
       shelf(blocks, begin, end, row_width);
       // The group's extents at its own origin: at an origin (O_s, O_d) every far edge moves by
-      // O_s >> min(l, r) + O_d exactly (O_s and u_s are multiples of 2^r).
+      // O_s >> min(l, r) + O_d exactly (O_s and u_s are multiples of 2^r). A row's blocks share
+      // their height, and its last block reaches furthest right at every level (each one before
+      // it ends at least S >> l + 1 texels earlier), so the row ends alone give the extents.
       Extents local(L);
-      for (size_t k = begin; k < end; ++k) local.add(blocks[k], 0, 0, 0, 0);
+      for (size_t k = begin; k < end; ++k)
+        if (k + 1 == end || blocks[k + 1].yd != blocks[k].yd) local.add(blocks[k], 0, 0, 0, 0);
       for (const auto& [os, od] : is_top ? top : right) {
         Extents e = q;
         for (int l = 0; l <= L; ++l) {
@@ -170,10 +175,10 @@ Extents pack_groups(std::vector<Block>& blocks, int L, double first, bool coarse
           e.h[l] = std::max(e.h[l], local.h[l] + (is_top ? shift : 0));
         }
         const double c = e.cost();
-        if (best_cost < 0 || c < best_cost) best_cost = c, best = {is_top, row_width, os, od}, best_q = e;
+        if (best_cost < 0 || c < best_cost) best_cost = c, best = {is_top, row_width, os, od}, best_q = e, best_shape = shape;
       }
     }
-    shelf(blocks, begin, end, best.row_width);
+    if (best_shape + 1 != shapes.size()) shelf(blocks, begin, end, best.row_width);  // else: shelved so already
     for (size_t k = begin; k < end; ++k) {
       Block& b = blocks[k];
       if (best.top) b.ys += best.os, b.yd += best.od;
@@ -333,8 +338,14 @@ Layout make_blocks(const Mesh& mesh, const std::vector<uint8_t>& layout_r, const
       for (; k + 1 < v.size(); k += 2) lay.blocks.push_back({Kind::Unshared, uint8_t(r), {v[k], v[k + 1]}, {0, 0}});
     for (; k < v.size(); ++k) lay.blocks.push_back({Kind::Lone, uint8_t(r), {v[k], UINT32_MAX}, {0, 0}});
   }
-  // Largest first; ties in creation order (stable), so the layout is deterministic.
-  std::stable_sort(lay.blocks.begin(), lay.blocks.end(), [](const Block& a, const Block& b) { return a.r > b.r; });
+  // Largest first; ties in creation order (stable), so the layout is deterministic. A counting
+  // sort over the few values of r (the same order as std::stable_sort, in one pass).
+  std::vector<size_t> at(kMaxLevel + 2, 0);
+  for (const Block& b : lay.blocks) ++at[kMaxLevel - b.r + 1];
+  for (int k = 0; k <= kMaxLevel; ++k) at[k + 1] += at[k];
+  std::vector<Block> sorted(lay.blocks.size());
+  for (const Block& b : lay.blocks) sorted[at[kMaxLevel - b.r]++] = b;
+  lay.blocks = std::move(sorted);
   return lay;
 }
 
