@@ -381,6 +381,34 @@ TEST(Texture, SingleFace) {
   }
 }
 
+TEST(Texture, AdjustmentStatsAreTheLevelsChange) {
+  // The adjustment's stats (kept from the moved samples' first values, not a copy of all
+  // colors) equal the change each level's adjustment made: level 0 against the input, level l
+  // against the mip step of level l - 1 as stored.
+  MeshData d = grid(6, false);
+  Mesh mesh = build_mesh(d.input());
+  std::vector<uint8_t> r(mesh.face_count());
+  for (size_t f = 0; f < r.size(); ++f) r[f] = uint8_t(2 + f % 2);
+  const MeshColors c = random_colors(mesh, r, 8, true);
+  const MeshColorTexture t = pack_texture(mesh, c, TextureOptions{});
+  size_t changed = 0;
+  double largest = 0;
+  for (int l = 0; l < t.level_count; ++l) {
+    const MeshColors before = l == 0 ? c : mip_level(mesh, t.level_colors[l - 1], 1);
+    const std::vector<float>& after = t.level_colors[l].colors;
+    ASSERT_EQ(before.colors.size(), after.size());
+    for (size_t k = 0; k < after.size(); k += 4) {
+      float m = 0;
+      for (int ch = 0; ch < 4; ++ch) m = std::max(m, std::fabs(before.colors[k + ch] - after[k + ch]));
+      if (m > 0) ++changed;
+      largest = std::max(largest, double(m));
+    }
+  }
+  EXPECT_GT(changed, 0u);
+  EXPECT_EQ(t.stats.adjusted_samples, changed);
+  EXPECT_EQ(t.stats.max_adjustment, largest);
+}
+
 TEST(Texture, SaturatedColorsForceTheAdjustment) {
   // Neighbours of different resolution cannot pair, so many diagonals are unshared yet lie on
   // edges that other faces share: their extra texels decide the seams.
