@@ -159,32 +159,56 @@ void write_level(const Mesh& mesh, const MeshColors& colors, MeshColorTexture& t
       int64_t x0, y0;
       lattice_texel(mesh, t, f, level, 0, 0, &x0, &y0);
       const FacePlacement& p = t.faces[f];
-      auto boundary = [&](uint32_t i, uint32_t j) {
+      auto skip = [&](uint32_t i, uint32_t j) {
         // The shared diagonal is written once, by the pair's first face (same values).
-        if (p.shared_edge >= 0 && (p.shared_edge == 0 ? j == 0 : p.shared_edge == 1 ? i + j == S : i == 0)) return;
-        float* out = at(x0 + int64_t(i) * p.d1[0] + int64_t(j) * p.d2[0], y0 + int64_t(i) * p.d1[1] + int64_t(j) * p.d2[1]);
-        if (!direct) return texel_value(texel_ref(mesh, colors, f, S, i, j), colors.colors.data(), out);
-        // texel_ref() at the face's own lattice is its sample_ref() with the same weights; the
-        // same sums as texel_value(), without building the eight-entry TexelRef per texel.
-        const SampleRef r = sample_ref(mesh, colors, f, i, j);
-        const float* samples = colors.colors.data();
-        for (int c = 0; c < 4; ++c) out[c] = 0;
-        for (int k = 0; k < r.count; ++k)
-          for (int c = 0; c < 4; ++c) out[c] += r.weight[k] * samples[4 * r.index[k] + c];
+        return p.shared_edge >= 0 && (p.shared_edge == 0 ? j == 0 : p.shared_edge == 1 ? i + j == S : i == 0);
+      };
+      auto texel = [&](uint32_t i, uint32_t j) {
+        return at(x0 + int64_t(i) * p.d1[0] + int64_t(j) * p.d2[0], y0 + int64_t(i) * p.d1[1] + int64_t(j) * p.d2[1]);
       };
       if (!direct) {  // a coarser face lattice: every texel interpolated
         for (uint32_t j = 0; j <= S; ++j)
-          for (uint32_t i = 0; i <= (size == 3 ? S - j : S); ++i) boundary(i, j);
+          for (uint32_t i = 0; i <= (size == 3 ? S - j : S); ++i)
+            if (!skip(i, j)) texel_value(texel_ref(mesh, colors, f, S, i, j), colors.colors.data(), texel(i, j));
         continue;
       }
-      // Boundary texels (rows j = 0 and, for quads, j = S; both ends of the others)...
-      for (uint32_t j = 0; j <= S; ++j) {
-        const uint32_t last = size == 3 ? S - j : S;
-        if (j == 0 || (size == 4 && j == S)) {
-          for (uint32_t i = 0; i <= last; ++i) boundary(i, j);
-        } else {
-          boundary(0, j);
-          if (last > 0) boundary(last, j);
+      // Boundary texels, edge by edge ((edge k, position 0 .. S - 1) visits each once, corners
+      // at position 0 of the edge leaving them): what sample_ref() gives for each, with the
+      // edge looked up once per edge, not per texel (sample_ref was 21% of the pack's
+      // instructions on spot at r = 5); the sums are texel_value()'s (0 + w0 s0 + w1 s1).
+      const float* samples = colors.colors.data();
+      for (uint32_t k = 0; k < size; ++k) {
+        const uint32_t pv = mesh.vertex(f, k), e = mesh.face_edges[mesh.face_first[f] + k];
+        const uint32_t a = mesh.edge_vertices[2 * e], b = mesh.edge_vertices[2 * e + 1];
+        const uint32_t Se = level_segments(colors.edge_r[e]), ratio = S / Se;
+        const uint64_t edge0 = colors.edge_base() + colors.edge_first[e];
+        auto edge_sample = [&](uint32_t t) -> uint64_t { return t == 0 ? a : t == Se ? b : edge0 + (t - 1); };
+        for (uint32_t pos = 0; pos < S; ++pos) {
+          uint32_t i, j;
+          if (size == 3) {
+            const uint32_t c[3][2] = {{pos, 0}, {S - pos, pos}, {0, S - pos}};
+            i = c[k][0], j = c[k][1];
+          } else {
+            const uint32_t c[4][2] = {{pos, 0}, {S, pos}, {S - pos, S}, {0, S - pos}};
+            i = c[k][0], j = c[k][1];
+          }
+          if (skip(i, j)) continue;
+          float* out = texel(i, j);
+          for (int c = 0; c < 4; ++c) out[c] = 0;
+          if (pos == 0) {
+            for (int c = 0; c < 4; ++c) out[c] += 1.0f * samples[4 * size_t(pv) + c];
+            continue;
+          }
+          const uint32_t x = pv == a ? pos : S - pos, t = x / ratio, rem = x % ratio;
+          const uint64_t s0 = edge_sample(t);
+          if (rem == 0) {
+            for (int c = 0; c < 4; ++c) out[c] += 1.0f * samples[4 * s0 + c];
+            continue;
+          }
+          const float w = float(rem) / float(ratio), w0 = 1 - w;
+          const uint64_t s1 = edge_sample(t + 1);
+          for (int c = 0; c < 4; ++c) out[c] += w0 * samples[4 * s0 + c];
+          for (int c = 0; c < 4; ++c) out[c] += w * samples[4 * s1 + c];
         }
       }
       // ...then the interior, whose samples map one to one in the face's own order: a row of
