@@ -3,9 +3,13 @@
 // diagonals, and the 8-bit adjustment (the paper's delta iteration) done on the shared sample
 // data, so that every copy of an edge stays identical.
 #include <algorithm>
+#include <array>
 #include <chrono>
+#include <utility>
 #include <cmath>
 
+#include "big_buffer.h"
+#include "mip.h"
 #include "texture_internal.h"
 
 namespace meshcolors {
@@ -84,7 +88,10 @@ void adjust(MeshColors& colors, const std::vector<Cell>& cells, const TextureOpt
   if (cells.empty()) return;
   float* s = colors.colors.data();
   const float lo = float(o.adjust_margin), hi = float(1.0 - o.adjust_margin);
-  std::vector<float> before;
+  // The first value of every sample the iteration moves (for the stats), kept as it is first
+  // touched: a full copy of the colors was 192 MB on spot at r = 6 for a few thousand samples.
+  std::vector<uint64_t> seen;  // bit per stored sample, allocated at the first move
+  std::vector<std::pair<uint64_t, std::array<float, 4>>> before;
   int it = 0;
   size_t remaining = 0;
   for (;; ++it) {
@@ -100,11 +107,16 @@ void adjust(MeshColors& colors, const std::vector<Cell>& cells, const TextureOpt
         if (v3 >= 0.0f && v3 <= 1.0f) continue;
         ++remaining;
         if (final_pass) continue;
-        if (before.empty()) before = colors.colors;
+        if (seen.empty()) seen.assign(colors.sample_count() / 64 + 1, 0);
         const float delta = ((v3 > 1.0f ? hi : lo) - v3) / 3.0f;
         auto move = [&](const TexelRef& r, float d) {
           for (int k = 0; k < r.count; ++k) {
-            float& x = s[4 * r.index[k] + ch];
+            const uint64_t i = r.index[k];
+            if (!(seen[i / 64] >> (i % 64) & 1)) {
+              seen[i / 64] |= uint64_t(1) << (i % 64);
+              before.push_back({i, {s[4 * i], s[4 * i + 1], s[4 * i + 2], s[4 * i + 3]}});
+            }
+            float& x = s[4 * i + ch];
             x = std::clamp(x + d, 0.0f, 1.0f);
           }
         };
@@ -120,10 +132,9 @@ void adjust(MeshColors& colors, const std::vector<Cell>& cells, const TextureOpt
   }
   st.adjust_iterations = std::max(st.adjust_iterations, it);
   st.unresolved_extras += remaining;
-  if (before.empty()) return;
-  for (size_t k = 0; k < before.size(); k += 4) {
+  for (const auto& [i, v] : before) {
     float m = 0;
-    for (int c = 0; c < 4; ++c) m = std::max(m, std::fabs(before[k + c] - colors.colors[k + c]));
+    for (int c = 0; c < 4; ++c) m = std::max(m, std::fabs(v[c] - s[4 * i + c]));
     if (m > 0) ++st.adjusted_samples;
     st.max_adjustment = std::max(st.max_adjustment, double(m));
   }
@@ -135,6 +146,7 @@ void write_level(const Mesh& mesh, const MeshColors& colors, MeshColorTexture& t
   img.width = t.level_width[level];
   img.height = t.level_height[level];
   
+  reserve_faulted(img.texels, size_t(img.width) * img.height * 4, threads);
   img.texels.assign(size_t(img.width) * img.height * 4, 0.0f);
   const int W = img.width, H = img.height;
   auto at = [&](int64_t x, int64_t y) -> float* { return &img.texels[(size_t(H - 1 - y) * W + size_t(x)) * 4]; };
@@ -147,19 +159,69 @@ void write_level(const Mesh& mesh, const MeshColors& colors, MeshColorTexture& t
       int64_t x0, y0;
       lattice_texel(mesh, t, f, level, 0, 0, &x0, &y0);
       const FacePlacement& p = t.faces[f];
-      for (uint32_t j = 0; j <= S; ++j)
-        for (uint32_t i = 0; i <= (size == 3 ? S - j : S); ++i) {
-          // The shared diagonal is written once, by the pair's first face (same values).
-          if (p.shared_edge >= 0 && (p.shared_edge == 0 ? j == 0 : p.shared_edge == 1 ? i + j == S : i == 0)) continue;
-          float* out = at(x0 + int64_t(i) * p.d1[0] + int64_t(j) * p.d2[0], y0 + int64_t(i) * p.d1[1] + int64_t(j) * p.d2[1]);
-          const bool inside = i > 0 && j > 0 && (size == 3 ? i + j < S : (i < S && j < S));
-          if (direct && inside) {  // interior samples map one to one, in the face's own order
-            const float* v = interior + 4 * interior_index(size, S, i, j);
-            for (int c = 0; c < 4; ++c) out[c] = v[c];
+      auto skip = [&](uint32_t i, uint32_t j) {
+        // The shared diagonal is written once, by the pair's first face (same values).
+        return p.shared_edge >= 0 && (p.shared_edge == 0 ? j == 0 : p.shared_edge == 1 ? i + j == S : i == 0);
+      };
+      auto texel = [&](uint32_t i, uint32_t j) {
+        return at(x0 + int64_t(i) * p.d1[0] + int64_t(j) * p.d2[0], y0 + int64_t(i) * p.d1[1] + int64_t(j) * p.d2[1]);
+      };
+      if (!direct) {  // a coarser face lattice: every texel interpolated
+        for (uint32_t j = 0; j <= S; ++j)
+          for (uint32_t i = 0; i <= (size == 3 ? S - j : S); ++i)
+            if (!skip(i, j)) texel_value(texel_ref(mesh, colors, f, S, i, j), colors.colors.data(), texel(i, j));
+        continue;
+      }
+      // Boundary texels, edge by edge ((edge k, position 0 .. S - 1) visits each once, corners
+      // at position 0 of the edge leaving them): what sample_ref() gives for each, with the
+      // edge looked up once per edge, not per texel (sample_ref was 21% of the pack's
+      // instructions on spot at r = 5); the sums are texel_value()'s (0 + w0 s0 + w1 s1).
+      const float* samples = colors.colors.data();
+      for (uint32_t k = 0; k < size; ++k) {
+        const uint32_t pv = mesh.vertex(f, k), e = mesh.face_edges[mesh.face_first[f] + k];
+        const uint32_t a = mesh.edge_vertices[2 * e], b = mesh.edge_vertices[2 * e + 1];
+        const uint32_t Se = level_segments(colors.edge_r[e]), ratio = S / Se;
+        const uint64_t edge0 = colors.edge_base() + colors.edge_first[e];
+        auto edge_sample = [&](uint32_t t) -> uint64_t { return t == 0 ? a : t == Se ? b : edge0 + (t - 1); };
+        for (uint32_t pos = 0; pos < S; ++pos) {
+          uint32_t i, j;
+          if (size == 3) {
+            const uint32_t c[3][2] = {{pos, 0}, {S - pos, pos}, {0, S - pos}};
+            i = c[k][0], j = c[k][1];
           } else {
-            texel_value(texel_ref(mesh, colors, f, S, i, j), colors.colors.data(), out);
+            const uint32_t c[4][2] = {{pos, 0}, {S, pos}, {S - pos, S}, {0, S - pos}};
+            i = c[k][0], j = c[k][1];
           }
+          if (skip(i, j)) continue;
+          float* out = texel(i, j);
+          for (int c = 0; c < 4; ++c) out[c] = 0;
+          if (pos == 0) {
+            for (int c = 0; c < 4; ++c) out[c] += 1.0f * samples[4 * size_t(pv) + c];
+            continue;
+          }
+          const uint32_t x = pv == a ? pos : S - pos, t = x / ratio, rem = x % ratio;
+          const uint64_t s0 = edge_sample(t);
+          if (rem == 0) {
+            for (int c = 0; c < 4; ++c) out[c] += 1.0f * samples[4 * s0 + c];
+            continue;
+          }
+          const float w = float(rem) / float(ratio), w0 = 1 - w;
+          const uint64_t s1 = edge_sample(t + 1);
+          for (int c = 0; c < 4; ++c) out[c] += w0 * samples[4 * s0 + c];
+          for (int c = 0; c < 4; ++c) out[c] += w * samples[4 * s1 + c];
         }
+      }
+      // ...then the interior, whose samples map one to one in the face's own order: a row of
+      // the lattice is a run of texels a fixed stride apart (d1 in texels; y up, rows top-down).
+      const ptrdiff_t step = 4 * (ptrdiff_t(p.d1[0]) - ptrdiff_t(p.d1[1]) * W);
+      for (uint32_t j = 1; j + 1 <= S; ++j) {
+        const uint32_t last = size == 3 ? S - j - 1 : S - 1;  // interior i = 1 .. last
+        if (last < 1) continue;
+        float* out = at(x0 + p.d1[0] + int64_t(j) * p.d2[0], y0 + p.d1[1] + int64_t(j) * p.d2[1]);
+        const float* v = interior + 4 * interior_index(size, S, 1, j);
+        for (uint32_t i = 1; i <= last; ++i, out += step, v += 4)
+          for (int c = 0; c < 4; ++c) out[c] = v[c];
+      }
     }
   });
   // Boundary texels between two samples of a coarser edge (for the 8-bit re-rounding).
@@ -224,6 +286,7 @@ void fill_texture(const Mesh& mesh, const TextureOptions& o, MeshColors colors, 
   t.level_samples.assign(L + 1, 0);
   t.level_colors.clear();
   t.level_colors.reserve(L + 1);
+  const VertexEdges ve = L > 0 ? vertex_edges(mesh, o.threads) : VertexEdges{};  // once for every level
   for (int l = 0; l <= L; ++l) {
     progress.phase(double(l) / (L + 1), double(l + 1) / (L + 1));
     if (!progress.report(0, 1)) progress.check();
@@ -231,7 +294,7 @@ void fill_texture(const Mesh& mesh, const TextureOptions& o, MeshColors colors, 
     // the adjusted colors), adjusted again: filtering can move a level's extra texels out of
     // range on its own. One step from the level above costs a quarter of the one before.
     const auto tm = std::chrono::steady_clock::now();
-    MeshColors c = l == 0 ? std::move(colors) : mip_level(mesh, t.level_colors[l - 1], 1, o.threads);
+    MeshColors c = l == 0 ? std::move(colors) : mip_step(mesh, t.level_colors[l - 1], ve, o.threads);
     t.stats.mip_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - tm).count();
     if (o.adjust_8bit) adjust(c, level_cells(mesh, c, t, l), o, t.stats);
     write_level(mesh, c, t, *rules, l, o.threads);
