@@ -6,7 +6,7 @@
 #include <string>
 
 #include "error_measure.h"
-#include "normal_map.h"
+#include "normal_map_error.h"
 #include "raster.h"
 #include "sampling.h"
 
@@ -28,6 +28,9 @@ constexpr uint64_t kEstimateTexels = uint64_t(1) << 18;
 // RMSE of face f alone at S segments, its lattice from the face-restricted area integrals;
 // +inf when the face covers texels but none could be visited (beyond 2^52 texels, or a sliver
 // between the subsample's grid points): unknown, so the caller does not take it for flat.
+// kNormalMap: the image is a tangent normal map, measured as texture_error does (each texel
+// decoded at its centre, on the code scale).
+template <bool kNormalMap>
 double face_error(const Mesh& mesh, size_t f, uint32_t S, const Image& image, const SampleOptions& o,
                   std::vector<float>& num, std::vector<float>& den) {
   const uint32_t size = mesh.face_size(f);
@@ -43,16 +46,8 @@ double face_error(const Mesh& mesh, size_t f, uint32_t S, const Image& image, co
     for (int c = 0; c < 4; ++c) v[c] = p[c];
   };
   uint64_t stride;
-  if (image.normal_map == NormalMap::Tangent) {  // measured as texture_error does: decoded, code scale
-    const FaceTangentFrame frame = face_tangent_frame(mesh, f);
-    stride = for_each_covered_texel(mesh, f, image, [&](int tx, int ty, double x, double y) {
-      float value[4], source[4];
-      evaluate_lattice(size, S, float(x), float(y), Filter::Linear, slot, value);
-      const float* t = &image.texels[(size_t(ty) * image.width + tx) * 4];
-      for (int c = 0; c < 4; ++c) source[c] = t[c];
-      decode_tangent_normal(frame, float(x), float(y), source);
-      sum.add_codes(source, value);
-    }, kEstimateTexels, kEstimateTexels);
+  if constexpr (kNormalMap) {
+    stride = normal_map_texels(mesh, f, S, image, slot, sum, kEstimateTexels, kEstimateTexels);
   } else {
     stride = for_each_covered_texel(mesh, f, image, [&](int tx, int ty, double x, double y) {
       float value[4];
@@ -62,6 +57,14 @@ double face_error(const Mesh& mesh, size_t f, uint32_t S, const Image& image, co
   }
   if (sum.texels == 0 && stride != 1) return INFINITY;
   return sum.rmse();
+}
+
+// Out of line: with the normal-map measure inlined next to the color one, the color path compiled
+// worse (+0.7% instructions for point at rmse:2 on spot, callgrind); this way -0.05% (noise).
+[[gnu::noinline]] double normal_map_face_error(const Mesh& mesh, size_t f, uint32_t S, const Image& image,
+                                               const SampleOptions& o, std::vector<float>& num,
+                                               std::vector<float>& den) {
+  return face_error<true>(mesh, f, S, image, o, num, den);
 }
 
 }  // namespace
@@ -118,7 +121,10 @@ void choose_levels_with_progress(const Mesh& mesh, const Image* images, size_t i
       const Image& image = images[mesh.face_image[f]];
       const int hi = density_level(mesh, f, image, o);
       int r = 0;
-      while (r < hi && !progress.cancelled() && face_error(mesh, f, level_segments(r), image, o, num, den) > o.target_rmse)
+      const bool normal_map = image.normal_map == NormalMap::Tangent;
+      while (r < hi && !progress.cancelled() &&
+             (normal_map ? normal_map_face_error(mesh, f, level_segments(r), image, o, num, den)
+                         : face_error<false>(mesh, f, level_segments(r), image, o, num, den)) > o.target_rmse)
         ++r;
       out[f] = uint8_t(r);
     }

@@ -5,7 +5,7 @@
 #include <limits>
 
 #include "error_measure.h"
-#include "normal_map.h"
+#include "normal_map_error.h"
 #include "parallel.h"
 #include "raster.h"
 
@@ -29,16 +29,10 @@ TextureError texture_error(const Mesh& mesh, const Image* images, size_t image_c
       const uint32_t size = mesh.face_size(f), S = level_segments(colors.face_r[f]);
       auto slot = [&](uint32_t i, uint32_t j, float v[4]) { slot_value(mesh, colors, samples, f, i, j, v); };
       // Faces over kMaxFaceTexels: a regular subsample, each texel standing for stride^2.
-      if (im.normal_map == NormalMap::Tangent) {  // the texel decoded at its centre, as the samplers do
-        const FaceTangentFrame frame = face_tangent_frame(mesh, f);
-        strides[f] = for_each_covered_texel(mesh, f, im, [&](int tx, int ty, double x, double y) {
-          float value[4], source[4];
-          evaluate_lattice(size, S, float(x), float(y), Filter::Linear, slot, value);
-          const float* t = &im.texels[(size_t(ty) * im.width + tx) * 4];
-          for (int c = 0; c < 4; ++c) source[c] = t[c];
-          decode_tangent_normal(frame, float(x), float(y), source);
-          per_face[f].add_codes(source, value);
-        }, kMaxFaceTexels, kFaceTexelSamples);
+      if (im.normal_map == NormalMap::Tangent) {  // decoded at the texel centre, on the code scale
+        strides[f] = normal_map_texels(mesh, f, S, im, [&](uint32_t i, uint32_t j, float v[4]) {
+          slot_value(mesh, colors, samples, f, i, j, v);
+        }, per_face[f], kMaxFaceTexels, kFaceTexelSamples);
         continue;
       }
       strides[f] = for_each_covered_texel(mesh, f, im, [&](int tx, int ty, double x, double y) {
