@@ -384,5 +384,6 @@ colorspace None means "srgb", or "linear" for a normal map; "srgb" with a normal
         float* o = out.mutable_data();
         for (py::ssize_t k = 0; k < uv.shape(0); ++k) sample_bilinear(im, u[2 * k], u[2 * k + 1], o + 4 * k);
         return out;
-      }, py::arg("uv"), "Taps at (n,2) UVs (origin bottom-left), honouring the wrap modes, interpolation and filter space.");
+      }, py::arg("uv"), "Taps at (n,2) UVs (origin bottom-left), honouring the wrap modes, interpolation and filter space "
+                        "(a normal map's raw codes: decoding needs a mesh's tangent frame, which sample() has).");
 }
