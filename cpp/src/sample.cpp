@@ -85,14 +85,12 @@ MeshColors run(const Mesh& mesh, const Image* images, size_t image_count, const 
     float* c = colors.colors.data();
     for (size_t s = 0; s < mass.size(); ++s)
       for (int ch = 0; ch < 4; ++ch) c[4 * s + ch] = mass[s] > 0 ? b[4 * s + ch] / mass[s] : 0.0f;
-  } else {  // fit: b = M c_point + residual, solved from the area colors
+  } else {  // fit: M c = b with b = M c_point + residual, solved from the area colors
     step(0, 0.5);
-    std::vector<float> residual, mass, b;
-    const std::vector<float> point = sample_area(ctx, &residual, &mass);
-    apply_mass(ctx, point, b);
-    for (size_t k = 0; k < b.size(); ++k) b[k] += residual[k];
+    std::vector<float> residual, mass;
+    sample_area(ctx, &residual, &mass);
     step(0.5, 0.95);
-    sample_fit(ctx, b, mass, stats);
+    sample_fit(ctx, residual, mass, stats);
     clamp_to_source_range(ctx, stats);
   }
   progress.check();

@@ -37,18 +37,27 @@ void apply_mass(SampleContext& ctx, const std::vector<float>& x, std::vector<flo
       const Weighting weighting = ctx.options.weighting;
       const Image& image = ctx.images[mesh.face_image[f]];
       if (size == 3) {
-        const double A =
-            std::max(ctx.weight_scale * area_element(mesh, f, 0, 0, weighting, image) / (2.0 * S * S), 1e-30) / 12.0;
-        const double m[9] = {2 * A, A, A, A, 2 * A, A, A, A, 2 * A};
-        for (uint32_t j = 0; j < S; ++j)
-          for (uint32_t i = 0; i + j < S; ++i) {
-            s[0] = slot_index(3, S, i, j), s[1] = slot_index(3, S, i + 1, j), s[2] = slot_index(3, S, i, j + 1);
-            cell(s, 3, m);
-            if (i + j + 2 <= S) {
-              s[0] = slot_index(3, S, i + 1, j + 1), s[1] = slot_index(3, S, i, j + 1), s[2] = slot_index(3, S, i + 1, j);
-              cell(s, 3, m);
-            }
+        // Flat triangle: every cell has the mass A/12 [2 1 1; 1 2 1; 1 1 2], so a cell adds
+        // A/12 (x_a + x_a + x_b + x_c) to each corner a: one sum per cell, rows walked directly.
+        const float A = float(
+            std::max(ctx.weight_scale * area_element(mesh, f, 0, 0, weighting, image) / (2.0 * S * S), 1e-30) / 12.0);
+        auto tri = [&](uint64_t a, uint64_t b, uint64_t c) {
+          const float *xa = in + 4 * a, *xb = in + 4 * b, *xc = in + 4 * c;
+          float *ya = out + 4 * a, *yb = out + 4 * b, *yc = out + 4 * c;
+          for (int k = 0; k < 4; ++k) {
+            const float sum = xa[k] + xb[k] + xc[k];
+            ya[k] += A * (sum + xa[k]);
+            yb[k] += A * (sum + xb[k]);
+            yc[k] += A * (sum + xc[k]);
           }
+        };
+        for (uint32_t j = 0; j < S; ++j) {
+          const uint64_t row0 = slot_index(3, S, 0, j), row1 = slot_index(3, S, 0, j + 1);
+          for (uint32_t i = 0; i + j < S; ++i) {
+            tri(row0 + i, row0 + i + 1, row1 + i);
+            if (i + j + 2 <= S) tri(row1 + i + 1, row1 + i, row0 + i + 1);
+          }
+        }
       } else {
         static const std::vector<QuadPoint> gauss = quad_gauss_rule();
         for (uint32_t j = 0; j < S; ++j)
@@ -73,18 +82,24 @@ void apply_mass(SampleContext& ctx, const std::vector<float>& x, std::vector<flo
   gather_from_slots(mesh, ctx.colors, ctx.offsets, ctx.gather, ys.data(), y.data(), ctx.threads, 4);
 }
 
-// Per-channel dot product, deterministic (chunked in a fixed order).
-Vec4d dot4(const std::vector<float>& a, const std::vector<float>& b, int threads) {
-  const size_t N = a.size() / 4, grain = 4096, chunks = (N + grain - 1) / grain;
-  std::vector<Vec4d> partial(chunks, Vec4d{0, 0, 0, 0});
+// Per-channel sums over fixed chunks of kChunk samples, each chunk's partial summed in chunk
+// order, so every reduction is the same for any thread count.
+constexpr size_t kChunk = 4096;
+
+template <class Body>  // body(begin, end, Vec4d& a, Vec4d& b): one chunk, two partial sums
+std::array<Vec4d, 2> reduce2(size_t N, int threads, const Body& body) {
+  const size_t chunks = (N + kChunk - 1) / kChunk;
+  std::vector<std::array<Vec4d, 2>> partial(chunks);
   parallel_for(chunks, 1, threads, [&](size_t cb, size_t ce) {
-    for (size_t c = cb; c < ce; ++c)
-      for (size_t s = c * grain; s < std::min(N, (c + 1) * grain); ++s)
-        for (int k = 0; k < 4; ++k) partial[c][k] += double(a[4 * s + k]) * b[4 * s + k];
+    for (size_t c = cb; c < ce; ++c) {
+      partial[c] = {Vec4d{0, 0, 0, 0}, Vec4d{0, 0, 0, 0}};
+      body(c * kChunk, std::min(N, (c + 1) * kChunk), partial[c][0], partial[c][1]);
+    }
   });
-  Vec4d sum{0, 0, 0, 0};
-  for (const Vec4d& p : partial)
-    for (int k = 0; k < 4; ++k) sum[k] += p[k];
+  std::array<Vec4d, 2> sum = {Vec4d{0, 0, 0, 0}, Vec4d{0, 0, 0, 0}};
+  for (const auto& p : partial)
+    for (int i = 0; i < 2; ++i)
+      for (int k = 0; k < 4; ++k) sum[i][k] += p[i][k];
   return sum;
 }
 
@@ -96,31 +111,49 @@ void apply_mass(SampleContext& ctx, const std::vector<float>& x, std::vector<flo
   apply_mass(ctx, x, y, xs, ys);
 }
 
-void sample_fit(SampleContext& ctx, const std::vector<float>& b, const std::vector<float>& mass, SampleStats& stats) {
+void sample_fit(SampleContext& ctx, std::vector<float>& residual, const std::vector<float>& mass, SampleStats& stats) {
   const size_t N = mass.size();
-  std::vector<float>& x = ctx.colors.colors;  // the area colors on entry
-  std::vector<float> r(4 * N), z(4 * N), p(4 * N), Ap(4 * N), xs(4 * ctx.slot_total()), ys(4 * ctx.slot_total());
+  const int threads = ctx.threads;
+  std::vector<float>& x = ctx.colors.colors;  // the area colors x0 = point + D^-1 residual on entry
+  std::vector<float>& r = residual;          // becomes b - M x
+  std::vector<float> p(4 * N), Ap(4 * N), xs(4 * ctx.slot_total()), ys(4 * ctx.slot_total());
   std::vector<float> inv_mass(N);
-  for (size_t s = 0; s < N; ++s) inv_mass[s] = mass[s] > 0 ? 1.0f / mass[s] : 0.0f;
-  auto precondition = [&]() {
-    for (size_t s = 0; s < N; ++s)
-      for (int c = 0; c < 4; ++c) z[4 * s + c] = r[4 * s + c] * inv_mass[s];
-  };
-  apply_mass(ctx, x, Ap, xs, ys);
-  for (size_t k = 0; k < 4 * N; ++k) r[k] = b[k] - Ap[k];
-  const Vec4d bb = dot4(b, b, ctx.threads);
-  precondition();
-  p = z;
-  Vec4d rz = dot4(r, z, ctx.threads);
+  // r0 = b - M x0 = (M point + residual) - M (point + D^-1 residual) = residual - M D^-1 residual:
+  // one mass product instead of two (b itself is never formed). Same division as sample_area.
+  // |b| for the stopping rule: its lumped form D x0 = D point + residual (M and its lumping D are
+  // spectrally equivalent, so the relative residual keeps its scale).
+  const std::array<Vec4d, 2> init = reduce2(N, threads, [&](size_t begin, size_t end, Vec4d& bb, Vec4d&) {
+    for (size_t s = begin; s < end; ++s) {
+      inv_mass[s] = mass[s] > 0 ? 1.0f / mass[s] : 0.0f;
+      for (int c = 0; c < 4; ++c) {
+        p[4 * s + c] = mass[s] > 0 ? r[4 * s + c] / mass[s] : 0.0f;
+        const double lumped = double(mass[s]) * x[4 * s + c];
+        bb[c] += lumped * lumped;
+      }
+    }
+  });
+  const Vec4d bb = init[0];
+  apply_mass(ctx, p, Ap, xs, ys);
+  // r -= M D^-1 residual; p = z = D^-1 r; rz = r.z, rr = r.r.
+  auto first = reduce2(N, threads, [&](size_t begin, size_t end, Vec4d& rz, Vec4d& rr) {
+    for (size_t s = begin; s < end; ++s)
+      for (int c = 0; c < 4; ++c) {
+        const float rv = r[4 * s + c] -= Ap[4 * s + c];
+        const float z = rv * inv_mass[s];
+        p[4 * s + c] = z;
+        rz[c] += double(rv) * z;
+        rr[c] += double(rv) * rv;
+      }
+  });
+  Vec4d rz = first[0], rr = first[1];
   bool active[4];
-  double residual = 0;
+  double residual_norm = 0;
   auto converged = [&]() {
-    const Vec4d rr = dot4(r, r, ctx.threads);
     bool all = true;
-    residual = 0;
+    residual_norm = 0;
     for (int c = 0; c < 4; ++c) {
       const double rel = bb[c] > 0 ? std::sqrt(rr[c] / bb[c]) : 0.0;
-      residual = std::max(residual, rel);
+      residual_norm = std::max(residual_norm, rel);
       active[c] = rel > ctx.options.fit_tolerance;
       all = all && !active[c];
     }
@@ -131,27 +164,35 @@ void sample_fit(SampleContext& ctx, const std::vector<float>& b, const std::vect
   ctx.progress.phase(0.0, 1.0);
   while (!converged() && it < max_iter) {
     apply_mass(ctx, p, Ap, xs, ys);
-    const Vec4d pAp = dot4(p, Ap, ctx.threads);
-    double alpha[4];
-    for (int c = 0; c < 4; ++c) alpha[c] = (active[c] && pAp[c] > 0) ? rz[c] / pAp[c] : 0.0;
-    for (size_t s = 0; s < N; ++s)
-      for (int c = 0; c < 4; ++c) {
-        x[4 * s + c] += float(alpha[c]) * p[4 * s + c];
-        r[4 * s + c] -= float(alpha[c]) * Ap[4 * s + c];
-      }
-    precondition();
-    const Vec4d rz_new = dot4(r, z, ctx.threads);
-    for (int c = 0; c < 4; ++c) {
-      const double beta = (active[c] && rz[c] > 0) ? rz_new[c] / rz[c] : 0.0;
-      for (size_t s = 0; s < N; ++s) p[4 * s + c] = z[4 * s + c] + float(beta) * p[4 * s + c];
-    }
-    rz = rz_new;
+    const Vec4d pAp = reduce2(N, threads, [&](size_t begin, size_t end, Vec4d& d, Vec4d&) {
+      for (size_t k = 4 * begin; k < 4 * end; ++k) d[k & 3] += double(p[k]) * Ap[k];
+    })[0];
+    float alpha[4];
+    for (int c = 0; c < 4; ++c) alpha[c] = (active[c] && pAp[c] > 0) ? float(rz[c] / pAp[c]) : 0.0f;
+    // One pass: x += alpha p, r -= alpha Ap, and the sums r.z (z = D^-1 r) and r.r.
+    const auto sums = reduce2(N, threads, [&](size_t begin, size_t end, Vec4d& rz_new, Vec4d& rr_new) {
+      for (size_t s = begin; s < end; ++s)
+        for (int c = 0; c < 4; ++c) {
+          const size_t k = 4 * s + c;
+          x[k] += alpha[c] * p[k];
+          const float rv = r[k] -= alpha[c] * Ap[k];
+          rz_new[c] += double(rv) * (rv * inv_mass[s]);
+          rr_new[c] += double(rv) * rv;
+        }
+    });
+    float beta[4];
+    for (int c = 0; c < 4; ++c) beta[c] = (active[c] && rz[c] > 0) ? float(sums[0][c] / rz[c]) : 0.0f;
+    parallel_for(N, kChunk, threads, [&](size_t begin, size_t end) {
+      for (size_t s = begin; s < end; ++s)
+        for (int c = 0; c < 4; ++c) p[4 * s + c] = r[4 * s + c] * inv_mass[s] + beta[c] * p[4 * s + c];
+    });
+    rz = sums[0], rr = sums[1];
     ++it;
     if (!ctx.progress.report(size_t(it), size_t(max_iter))) break;
   }
   ctx.progress.check();
   stats.fit_iterations = it;
-  stats.fit_residual = residual;
+  stats.fit_residual = residual_norm;
 }
 
 }  // namespace meshcolors

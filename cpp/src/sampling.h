@@ -43,8 +43,9 @@ std::vector<float> sample_area(SampleContext& ctx, std::vector<float>* residual,
 // y = M x, the lattice's mass matrix in the options' measure.
 void apply_mass(SampleContext& ctx, const std::vector<float>& x, std::vector<float>& y);
 
-// Fit: solves M c = b from the colors already in ctx.colors (conjugate gradients, lumped-mass
-// preconditioner).
-void sample_fit(SampleContext& ctx, const std::vector<float>& b, const std::vector<float>& mass, SampleStats& stats);
+// Fit: solves M c = b, b = M c_point + residual, from the area colors already in ctx.colors
+// (c_point + residual / mass), given area's residual integrals and lumped mass (conjugate
+// gradients, lumped-mass preconditioner). `residual` is overwritten (it becomes b - M c).
+void sample_fit(SampleContext& ctx, std::vector<float>& residual, const std::vector<float>& mass, SampleStats& stats);
 
 }  // namespace meshcolors
