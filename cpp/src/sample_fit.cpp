@@ -15,16 +15,18 @@ namespace {
 
 using Vec4d = std::array<double, 4>;
 
-// y = M x for all samples, with slot buffers xs, ys.
+// y = M x for all samples, with slot buffers xs, ys. With `face_dot` (one per face), also each
+// face's share of x.(M x): x^T M x = (P x)^T M_faces (P x), the face-local slot values against
+// their products before the gather, so CG's p.Ap needs no pass of its own over the samples.
 void apply_mass(SampleContext& ctx, const std::vector<float>& x, std::vector<float>& y, std::vector<float>& xs,
-                std::vector<float>& ys) {
+                std::vector<float>& ys, Vec4d* face_dot = nullptr) {
   const Mesh& mesh = ctx.mesh;
   scatter_to_slots(mesh, ctx.colors, ctx.offsets, x.data(), xs.data(), ctx.threads);
   parallel_for(mesh.face_count(), 64, ctx.threads, [&](size_t begin, size_t end) {
     for (size_t f = begin; f < end; ++f) {
       const uint32_t size = mesh.face_size(f), S = level_segments(ctx.colors.face_r[f]);
-      const float* in = xs.data() + 4 * ctx.offsets[f];
-      float* out = ys.data() + 4 * ctx.offsets[f];
+      const float* __restrict in = xs.data() + 4 * ctx.offsets[f];
+      float* __restrict out = ys.data() + 4 * ctx.offsets[f];
       std::fill(out, out + 4 * slot_count(size, S), 0.0f);
       auto cell = [&](const uint64_t* s, int n, const double* m) {  // m: n x n local mass
         for (int a = 0; a < n; ++a)
@@ -42,14 +44,12 @@ void apply_mass(SampleContext& ctx, const std::vector<float>& x, std::vector<flo
         const float A = float(
             std::max(ctx.weight_scale * area_element(mesh, f, 0, 0, weighting, image) / (2.0 * S * S), 1e-30) / 12.0);
         auto tri = [&](uint64_t a, uint64_t b, uint64_t c) {
-          const float *xa = in + 4 * a, *xb = in + 4 * b, *xc = in + 4 * c;
-          float *ya = out + 4 * a, *yb = out + 4 * b, *yc = out + 4 * c;
-          for (int k = 0; k < 4; ++k) {
-            const float sum = xa[k] + xb[k] + xc[k];
-            ya[k] += A * (sum + xa[k]);
-            yb[k] += A * (sum + xb[k]);
-            yc[k] += A * (sum + xc[k]);
-          }
+          const float *__restrict xa = in + 4 * a, *__restrict xb = in + 4 * b, *__restrict xc = in + 4 * c;
+          float sum[4];
+          for (int k = 0; k < 4; ++k) sum[k] = xa[k] + xb[k] + xc[k];
+          for (int k = 0; k < 4; ++k) out[4 * a + k] += A * (sum[k] + xa[k]);
+          for (int k = 0; k < 4; ++k) out[4 * b + k] += A * (sum[k] + xb[k]);
+          for (int k = 0; k < 4; ++k) out[4 * c + k] += A * (sum[k] + xc[k]);
         };
         for (uint32_t j = 0; j < S; ++j) {
           const uint64_t row0 = slot_index(3, S, 0, j), row1 = slot_index(3, S, 0, j + 1);
@@ -76,6 +76,12 @@ void apply_mass(SampleContext& ctx, const std::vector<float>& x, std::vector<flo
             }
             cell(s, 4, m);
           }
+      }
+      if (face_dot) {
+        Vec4d d{0, 0, 0, 0};
+        for (uint64_t k = 0, n = slot_count(size, S); k < n; ++k)
+          for (int c = 0; c < 4; ++c) d[c] += double(in[4 * k + c]) * out[4 * k + c];
+        face_dot[f] = d;
       }
     }
   });
@@ -118,6 +124,7 @@ void sample_fit(SampleContext& ctx, std::vector<float>& residual, const std::vec
   std::vector<float>& r = residual;          // becomes b - M x
   std::vector<float> p(4 * N), Ap(4 * N), xs(4 * ctx.slot_total()), ys(4 * ctx.slot_total());
   std::vector<float> inv_mass(N);
+  std::vector<Vec4d> face_dot(ctx.mesh.face_count());
   // r0 = b - M x0 = (M point + residual) - M (point + D^-1 residual) = residual - M D^-1 residual:
   // one mass product instead of two (b itself is never formed). Same division as sample_area.
   // |b| for the stopping rule: its lumped form D x0 = D point + residual (M and its lumping D are
@@ -163,10 +170,10 @@ void sample_fit(SampleContext& ctx, std::vector<float>& residual, const std::vec
   int it = 0;
   ctx.progress.phase(0.0, 1.0);
   while (!converged() && it < max_iter) {
-    apply_mass(ctx, p, Ap, xs, ys);
-    const Vec4d pAp = reduce2(N, threads, [&](size_t begin, size_t end, Vec4d& d, Vec4d&) {
-      for (size_t k = 4 * begin; k < 4 * end; ++k) d[k & 3] += double(p[k]) * Ap[k];
-    })[0];
+    apply_mass(ctx, p, Ap, xs, ys, face_dot.data());
+    Vec4d pAp{0, 0, 0, 0};
+    for (const Vec4d& d : face_dot)  // in face order: the same for any thread count
+      for (int c = 0; c < 4; ++c) pAp[c] += d[c];
     float alpha[4];
     for (int c = 0; c < 4; ++c) alpha[c] = (active[c] && pAp[c] > 0) ? float(rz[c] / pAp[c]) : 0.0f;
     // One pass: x += alpha p, r -= alpha Ap, and the sums r.z (z = D^-1 r) and r.r.

@@ -1,0 +1,137 @@
+"""Fit against area at the density policy (issue 13, goal 4): seconds, CG iterations and
+texture-space RMSE of method "fit" beside method "area", on spot and blub, for this checkout's
+module and (optionally) a baseline module built from an older commit, all in the same run.
+
+    PYTHONPATH=python /usr/bin/python3 bench/fit_multigrid.py [--baseline DIR] [--repeat 5] [--threads 1]
+
+DIR is a folder holding a built `meshcolors` package (e.g. `git archive fe924d7 | tar -x -C
+/tmp/base`, built there, then DIR = /tmp/base/python). Each (module, model) runs in its own child
+interpreter (two builds of the module cannot share one); a child alternates area and fit
+--repeat times and keeps the best wall seconds of each (and the least process CPU seconds, which
+suffer less from other jobs on a shared machine). RMSE: mc.texture_error (SPEC 6, 8-bit sRGB).
+
+Goal 4 (printed, not asserted): fit@density costs <= 2x area@density (same module, run and
+threads, best wall seconds) with an RMSE no more than 0.1% above the baseline's fit (the old
+solver); without --baseline the error half is not evaluated. goals() returns
+[(goal name, met, figures)].
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+PY = "/usr/bin/python3"
+MODELS = ("spot", "blub")
+RMSE_SLACK = 1.001  # "same error": within 0.1% of the old solver's RMSE
+
+
+def child(spec: dict) -> dict:
+    import meshcolors as mc
+    name = spec["model"]
+    d = mc.load_obj(str(ROOT / "tests" / "data" / name / f"{name}_triangulated.obj"))
+    mesh = mc.Mesh(d["positions"], d["face_sizes"], d["corner_vertices"], d["corner_uvs"])
+    image = mc.Image.read(str(ROOT / "tests" / "data" / name / f"{name}_texture.png"))
+    out = {}
+    best = {m: [float("inf"), float("inf")] for m in ("area", "fit")}
+    colors = {}
+    for _ in range(spec["repeat"]):
+        for method in ("area", "fit"):
+            w, c = time.perf_counter(), time.process_time()
+            colors[method] = mc.sample(mesh, [image], method=method, resolution="density", threads=spec["threads"])
+            best[method][0] = min(best[method][0], time.perf_counter() - w)
+            best[method][1] = min(best[method][1], time.process_time() - c)
+    for method in ("area", "fit"):
+        e = mc.texture_error(mesh, [image], colors[method], threads=2)
+        st = colors[method].stats
+        out[method] = {"seconds": best[method][0], "cpu_seconds": best[method][1], "samples": int(st.samples),
+                       "iterations": int(st.fit_iterations), "residual": float(st.fit_residual),
+                       "rmse": float(e.rmse)}
+    return out
+
+
+def run_child(pythonpath: str, model: str, repeat: int, threads: int) -> dict:
+    spec = {"model": model, "repeat": repeat, "threads": threads}
+    env = dict(os.environ, PYTHONPATH=pythonpath)
+    p = subprocess.run([PY, __file__, "--child", json.dumps(spec)], env=env, capture_output=True, text=True,
+                       timeout=1800)
+    if p.returncode != 0:
+        raise RuntimeError(f"child for {model} with {pythonpath} failed:\n{p.stderr[-2000:]}")
+    return json.loads(p.stdout.strip().splitlines()[-1])
+
+
+def measure(baseline: str | None, repeat: int, threads: int) -> dict:
+    """{model: {"new": child result, "base": child result or None}}."""
+    results = {}
+    for model in MODELS:
+        if not (ROOT / "tests" / "data" / model).exists():
+            print(f"fit_multigrid: {model} skipped (tests/data/{model} absent)")
+            continue
+        new = run_child(str(ROOT / "python"), model, repeat, threads)
+        base = run_child(baseline, model, repeat, threads) if baseline else None
+        results[model] = {"new": new, "base": base}
+    return results
+
+
+def print_table(results: dict, threads: int) -> None:
+    print(f"density policy, {threads} thread(s); seconds = best wall, cpu = least process CPU")
+    print(f"{'model':6} {'module':8} {'method':6} {'samples':>9} {'seconds':>8} {'cpu':>7} {'iters':>5} "
+          f"{'residual':>9} {'rmse':>8}")
+    for model, r in results.items():
+        for module in ("base", "new"):
+            if not r[module]:
+                continue
+            for method in ("area", "fit"):
+                m = r[module][method]
+                print(f"{model:6} {module:8} {method:6} {m['samples']:9d} {m['seconds']:8.3f} {m['cpu_seconds']:7.3f} "
+                      f"{m['iterations']:5d} {m['residual']:9.2e} {m['rmse']:8.5f}")
+
+
+def goals(results: dict | None = None, baseline: str | None = None, repeat: int = 5,
+          threads: int = 1) -> list[tuple[str, bool, str]]:
+    """Goal 4 per model: [(goal name, met, figures)]. Measures first when `results` is None."""
+    if results is None:
+        results = measure(baseline, repeat, threads)
+    out = []
+    for model, r in results.items():
+        new, base = r["new"], r["base"]
+        ratio = new["fit"]["seconds"] / new["area"]["seconds"]
+        cpu_ratio = new["fit"]["cpu_seconds"] / new["area"]["cpu_seconds"]
+        figures = (f"fit {new['fit']['seconds']:.3f} s / area {new['area']['seconds']:.3f} s = {ratio:.2f}x "
+                   f"(cpu {cpu_ratio:.2f}x), {new['fit']['iterations']} iterations, RMSE {new['fit']['rmse']:.5f}")
+        met = ratio <= 2.0
+        if base:
+            old_ratio = base["fit"]["seconds"] / base["area"]["seconds"]
+            met = met and new["fit"]["rmse"] <= base["fit"]["rmse"] * RMSE_SLACK
+            figures += (f"; old solver: fit {base['fit']['seconds']:.3f} s / area {base['area']['seconds']:.3f} s = "
+                        f"{old_ratio:.2f}x, {base['fit']['iterations']} iterations, RMSE {base['fit']['rmse']:.5f}")
+        else:
+            met = False
+            figures += "; no --baseline: the old solver's RMSE not measured, error half not evaluated"
+        out.append((f"4 {model}: fit@density <= 2x area@density, RMSE <= old fit's", met, figures))
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--baseline", default=None, help="folder holding a baseline meshcolors package")
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--child", default=None, help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.child:
+        print(json.dumps(child(json.loads(args.child))))
+        return
+    results = measure(args.baseline, args.repeat, args.threads)
+    print_table(results, args.threads)
+    for name, met, figures in goals(results):
+        print(f"[{'met' if met else 'NOT met'}] {name}: {figures}")
+
+
+if __name__ == "__main__":
+    main()
