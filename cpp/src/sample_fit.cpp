@@ -40,23 +40,47 @@ void apply_mass(SampleContext& ctx, const std::vector<float>& x, std::vector<flo
       const Image& image = ctx.images[mesh.face_image[f]];
       if (size == 3) {
         // Flat triangle: every cell has the mass A/12 [2 1 1; 1 2 1; 1 1 2], so a cell adds
-        // A/12 (x_a + x_a + x_b + x_c) to each corner a: one sum per cell, rows walked directly.
+        // A/12 (2 x_a + x_b + x_c) to each corner a. An interior slot lies in six cells, which sum
+        // to A/6 (6 x + its six neighbours): written once per slot as a stencil; only the cells
+        // along the face boundary add to the boundary slots one by one. (Spot at density: the
+        // cell-by-cell version took 41 ms per product, 1 thread.)
         const float A = float(
             std::max(ctx.weight_scale * area_element(mesh, f, 0, 0, weighting, image) / (2.0 * S * S), 1e-30) / 12.0);
-        auto tri = [&](uint64_t a, uint64_t b, uint64_t c) {
-          const float *__restrict xa = in + 4 * a, *__restrict xb = in + 4 * b, *__restrict xc = in + 4 * c;
-          float sum[4];
-          for (int k = 0; k < 4; ++k) sum[k] = xa[k] + xb[k] + xc[k];
-          for (int k = 0; k < 4; ++k) out[4 * a + k] += A * (sum[k] + xa[k]);
-          for (int k = 0; k < 4; ++k) out[4 * b + k] += A * (sum[k] + xb[k]);
-          for (int k = 0; k < 4; ++k) out[4 * c + k] += A * (sum[k] + xc[k]);
-        };
-        for (uint32_t j = 0; j < S; ++j) {
-          const uint64_t row0 = slot_index(3, S, 0, j), row1 = slot_index(3, S, 0, j + 1);
-          for (uint32_t i = 0; i + j < S; ++i) {
-            tri(row0 + i, row0 + i + 1, row1 + i);
-            if (i + j + 2 <= S) tri(row1 + i + 1, row1 + i, row0 + i + 1);
+        const float A2 = 2 * A;
+        for (uint32_t j = 1; j + 1 < S; ++j) {
+          const float* __restrict rm = in + 4 * slot_index(3, S, 0, j - 1);
+          const float* __restrict r0 = in + 4 * slot_index(3, S, 0, j);
+          const float* __restrict rp = in + 4 * slot_index(3, S, 0, j + 1);
+          float* __restrict o = out + 4 * slot_index(3, S, 0, j);
+          for (uint32_t i = 1; i + j < S; ++i)
+            for (int k = 0; k < 4; ++k) {
+              const uint32_t c = 4 * i + k;
+              o[c] = A2 * (6 * r0[c] + ((r0[c - 4] + r0[c + 4]) + (rm[c] + rm[c + 4]) + (rp[c] + rp[c - 4])));
+            }
+        }
+        auto on_boundary = [S](uint32_t i, uint32_t j) { return i == 0 || j == 0 || i + j == S; };
+        auto cell3 = [&](const uint32_t (&ij)[3][2]) {
+          uint64_t sl[3];
+          float sum[4] = {0, 0, 0, 0};
+          for (int a = 0; a < 3; ++a) {
+            sl[a] = slot_index(3, S, ij[a][0], ij[a][1]);
+            for (int k = 0; k < 4; ++k) sum[k] += in[4 * sl[a] + k];
           }
+          for (int a = 0; a < 3; ++a)
+            if (on_boundary(ij[a][0], ij[a][1]))
+              for (int k = 0; k < 4; ++k) out[4 * sl[a] + k] += A * (sum[k] + in[4 * sl[a] + k]);
+        };
+        auto upright = [&](uint32_t i, uint32_t j) { cell3({{i, j}, {i + 1, j}, {i, j + 1}}); };
+        auto inverted = [&](uint32_t i, uint32_t j) { cell3({{i + 1, j + 1}, {i, j + 1}, {i + 1, j}}); };
+        // The cells with a boundary corner: all of row 0, then the first and last of each row.
+        for (uint32_t i = 0; i < S; ++i) upright(i, 0);
+        for (uint32_t i = 0; i + 1 < S; ++i) inverted(i, 0);
+        for (uint32_t j = 1; j < S; ++j) {
+          const uint32_t n = S - j;  // upright cells i < n, inverted i < n - 1
+          upright(0, j);
+          if (n > 1) upright(n - 1, j);
+          if (n > 1) inverted(0, j);
+          if (n > 2) inverted(n - 2, j);
         }
       } else {
         static const std::vector<QuadPoint> gauss = quad_gauss_rule();
