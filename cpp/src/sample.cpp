@@ -88,9 +88,9 @@ MeshColors run(const Mesh& mesh, const Image* images, size_t image_count, const 
   } else {  // fit: M c = b with b = M c_point + residual, solved from the area colors
     step(0, 0.5);
     std::vector<float> residual, mass;
-    sample_area(ctx, &residual, &mass);
+    std::vector<float> point = sample_area(ctx, &residual, &mass);
     step(0.5, 0.95);
-    sample_fit(ctx, residual, mass, stats);
+    sample_fit(ctx, point, residual, mass, stats);
     clamp_to_source_range(ctx, stats);
   }
   progress.check();

@@ -116,19 +116,19 @@ void apply_mass(SampleContext& ctx, const std::vector<float>& x, std::vector<flo
 // order, so every reduction is the same for any thread count.
 constexpr size_t kChunk = 4096;
 
-template <class Body>  // body(begin, end, Vec4d& a, Vec4d& b): one chunk, two partial sums
-std::array<Vec4d, 2> reduce2(size_t N, int threads, const Body& body) {
+template <int K, class Body>  // body(begin, end, std::array<Vec4d, K>& sums): one chunk's partials
+std::array<Vec4d, K> reduce(size_t N, int threads, const Body& body) {
   const size_t chunks = (N + kChunk - 1) / kChunk;
-  std::vector<std::array<Vec4d, 2>> partial(chunks);
+  std::vector<std::array<Vec4d, K>> partial(chunks);
   parallel_for(chunks, 1, threads, [&](size_t cb, size_t ce) {
     for (size_t c = cb; c < ce; ++c) {
-      partial[c] = {Vec4d{0, 0, 0, 0}, Vec4d{0, 0, 0, 0}};
-      body(c * kChunk, std::min(N, (c + 1) * kChunk), partial[c][0], partial[c][1]);
+      partial[c] = {};
+      body(c * kChunk, std::min(N, (c + 1) * kChunk), partial[c]);
     }
   });
-  std::array<Vec4d, 2> sum = {Vec4d{0, 0, 0, 0}, Vec4d{0, 0, 0, 0}};
+  std::array<Vec4d, K> sum = {};
   for (const auto& p : partial)
-    for (int i = 0; i < 2; ++i)
+    for (int i = 0; i < K; ++i)
       for (int k = 0; k < 4; ++k) sum[i][k] += p[i][k];
   return sum;
 }
@@ -141,42 +141,45 @@ void apply_mass(SampleContext& ctx, const std::vector<float>& x, std::vector<flo
   apply_mass(ctx, x, y, xs, ys);
 }
 
-void sample_fit(SampleContext& ctx, std::vector<float>& residual, const std::vector<float>& mass, SampleStats& stats) {
+void sample_fit(SampleContext& ctx, std::vector<float>& point, std::vector<float>& residual,
+                const std::vector<float>& mass, SampleStats& stats) {
+  if (ctx.options.fit_iterations <= 0) {  // no iteration: the area colors as they are
+    stats.fit_iterations = 0;
+    stats.fit_residual = 0;
+    return;
+  }
   const size_t N = mass.size();
   const int threads = ctx.threads;
-  std::vector<float>& x = ctx.colors.colors;  // the area colors x0 = point + D^-1 residual on entry
-  std::vector<float>& r = residual;          // becomes b - M x
-  std::vector<float> p(4 * N), Ap(4 * N), xs(4 * ctx.slot_total()), ys(4 * ctx.slot_total());
+  std::vector<float>& x = ctx.colors.colors;  // the area colors point + D^-1 residual on entry
+  std::vector<float>& r = residual;          // b - M point = residual: becomes b - M x
+  std::vector<float>& Ap = point;            // after the swap below (reused: fewer fresh pages)
+  std::vector<float> p(4 * N), xs(4 * ctx.slot_total()), ys(4 * ctx.slot_total());
   std::vector<float> inv_mass(N);
   std::vector<Vec4d> face_dot(ctx.mesh.face_count());
-  // r0 = b - M x0 = (M point + residual) - M (point + D^-1 residual) = residual - M D^-1 residual:
-  // one mass product instead of two (b itself is never formed). Same division as sample_area.
-  // |b| for the stopping rule: its lumped form D x0 = D point + residual (M and its lumping D are
-  // spectrally equivalent, so the relative residual keeps its scale).
-  const std::array<Vec4d, 2> init = reduce2(N, threads, [&](size_t begin, size_t end, Vec4d& bb, Vec4d&) {
+  // CG starts from the point colors, where the residual is area's own residual (no mass product),
+  // and its first direction D^-1 residual is area's correction: the first iterate is the best
+  // point on the line through the point and area colors, so it is never worse than area (in the
+  // L2 error), and one mass product cheaper than starting at area (r0 = residual - M D^-1 residual).
+  // |b| for the stopping rule: its lumped form D area = D point + residual (M and its lumping D
+  // are spectrally equivalent, so the relative residual keeps its scale; spot at density stops
+  // at the same iteration as with the exact |b|).
+  const std::array<Vec4d, 3> init = reduce<3>(N, threads, [&](size_t begin, size_t end, std::array<Vec4d, 3>& sum) {
+    Vec4d &bb = sum[0], &rz = sum[1], &rr = sum[2];
     for (size_t s = begin; s < end; ++s) {
       inv_mass[s] = mass[s] > 0 ? 1.0f / mass[s] : 0.0f;
       for (int c = 0; c < 4; ++c) {
-        p[4 * s + c] = mass[s] > 0 ? r[4 * s + c] / mass[s] : 0.0f;
         const double lumped = double(mass[s]) * x[4 * s + c];
         bb[c] += lumped * lumped;
+        const float z = r[4 * s + c] * inv_mass[s];
+        p[4 * s + c] = z;
+        rz[c] += double(r[4 * s + c]) * z;
+        rr[c] += double(r[4 * s + c]) * r[4 * s + c];
       }
     }
   });
   const Vec4d bb = init[0];
-  apply_mass(ctx, p, Ap, xs, ys);
-  // r -= M D^-1 residual; p = z = D^-1 r; rz = r.z, rr = r.r.
-  auto first = reduce2(N, threads, [&](size_t begin, size_t end, Vec4d& rz, Vec4d& rr) {
-    for (size_t s = begin; s < end; ++s)
-      for (int c = 0; c < 4; ++c) {
-        const float rv = r[4 * s + c] -= Ap[4 * s + c];
-        const float z = rv * inv_mass[s];
-        p[4 * s + c] = z;
-        rz[c] += double(rv) * z;
-        rr[c] += double(rv) * rv;
-      }
-  });
-  Vec4d rz = first[0], rr = first[1];
+  Vec4d rz = init[1], rr = init[2];
+  x.swap(point);  // x = the point colors; the area colors' buffer becomes Ap
   bool active[4];
   double residual_norm = 0;
   auto converged = [&]() {
@@ -201,7 +204,8 @@ void sample_fit(SampleContext& ctx, std::vector<float>& residual, const std::vec
     float alpha[4];
     for (int c = 0; c < 4; ++c) alpha[c] = (active[c] && pAp[c] > 0) ? float(rz[c] / pAp[c]) : 0.0f;
     // One pass: x += alpha p, r -= alpha Ap, and the sums r.z (z = D^-1 r) and r.r.
-    const auto sums = reduce2(N, threads, [&](size_t begin, size_t end, Vec4d& rz_new, Vec4d& rr_new) {
+    const auto sums = reduce<2>(N, threads, [&](size_t begin, size_t end, std::array<Vec4d, 2>& sum) {
+      Vec4d &rz_new = sum[0], &rr_new = sum[1];
       for (size_t s = begin; s < end; ++s)
         for (int c = 0; c < 4; ++c) {
           const size_t k = 4 * s + c;

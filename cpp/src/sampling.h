@@ -43,9 +43,11 @@ std::vector<float> sample_area(SampleContext& ctx, std::vector<float>* residual,
 // y = M x, the lattice's mass matrix in the options' measure.
 void apply_mass(SampleContext& ctx, const std::vector<float>& x, std::vector<float>& y);
 
-// Fit: solves M c = b, b = M c_point + residual, from the area colors already in ctx.colors
-// (c_point + residual / mass), given area's residual integrals and lumped mass (conjugate
-// gradients, lumped-mass preconditioner). `residual` is overwritten (it becomes b - M c).
-void sample_fit(SampleContext& ctx, std::vector<float>& residual, const std::vector<float>& mass, SampleStats& stats);
+// Fit: solves M c = b, b = M c_point + residual, given area's outputs: the point colors, the
+// residual integrals and the lumped mass, with the area colors (c_point + residual / mass) in
+// ctx.colors (conjugate gradients from the point colors, first direction area's correction,
+// lumped-mass preconditioner). `point` and `residual` are overwritten.
+void sample_fit(SampleContext& ctx, std::vector<float>& point, std::vector<float>& residual,
+                const std::vector<float>& mass, SampleStats& stats);
 
 }  // namespace meshcolors

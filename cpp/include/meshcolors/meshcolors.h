@@ -282,7 +282,7 @@ struct SampleStats {
   size_t samples = 0;
   double seconds = 0;
   int fit_iterations = 0;
-  double fit_residual = 0;  // largest relative residual over the channels at the end
+  double fit_residual = 0;  // largest relative residual over the channels at the end (0 when fit_iterations = 0: the area colors)
   size_t clamped = 0;       // channel values the fit clamped into the source's range
 };
 
