@@ -1,8 +1,17 @@
 // The fit sampler (SPEC 4): the L2-optimal mesh colors, M c = b with M the lattice's mass matrix
 // (sparse SPD, applied matrix-free face by face) and b the hat integrals of the texture, solved by
-// Jacobi-preconditioned conjugate gradients warm-started from the area colors, then clamped to the
-// source images' range. Yuksel et al. 2010 fit colors by least squares; CG is the standard solver
-// for mass-matrix systems (the lumped mass is a spectrally equivalent preconditioner).
+// conjugate gradients preconditioned with the lumped mass D, then clamped to the source images'
+// range. Yuksel et al. 2010 fit colors by least squares; CG is the standard solver for mass-matrix
+// systems. CG starts from the point colors with area's correction as its first direction (so its
+// first iterate is area's, optimally scaled), which makes b - M x free at the start.
+// Why one grid and no multilevel solver over the mip levels (issue 13 asked for one): the lumped
+// mass is spectrally equivalent to M independently of the lattice spacing (D^-1 M has its spectrum
+// in [1/4, 1] on flat triangles, so CG gains a factor <= 1/3 per step), and the slow end of that
+// spectrum is the oscillating modes, which no coarser lattice represents; the smooth modes a coarse
+// grid could correct sit at 1 and go in one step. Measured on spot at density (relative residual
+// per iteration from the point colors): 1.8e-3, 3.3e-4, 1.0e-4, 3.0e-5, 9.9e-6, i.e. 0.18..0.33 per
+// step, the tolerance 1e-5 in 4 iterations (blub: 5). So the cost is the number of mass products
+// (4 to 5) and the passes over the vectors, which are what this file keeps small.
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -15,19 +24,44 @@ namespace {
 
 using Vec4d = std::array<double, 4>;
 
-// y = M x for all samples, with slot buffers xs, ys. With `face_dot` (one per face), also each
-// face's share of x.(M x): x^T M x = (P x)^T M_faces (P x), the face-local slot values against
-// their products before the gather, so CG's p.Ap needs no pass of its own over the samples.
-void apply_mass(SampleContext& ctx, const std::vector<float>& x, std::vector<float>& y, std::vector<float>& xs,
-                std::vector<float>& ys, Vec4d* face_dot = nullptr) {
+// y = M x for all samples. Face by face: the face's slot values (interior samples straight from x,
+// boundary slots through the edges, as scatter_to_slots) into a small buffer of the thread's,
+// the local product, the interior results straight into y; only the boundary slots' results go
+// to the global slot buffer ys, which the boundary gather (gather_from_slots' first half) sums
+// onto the shared vertex and edge samples. No global copy of the slot values and no copy of the
+// interior back from slots: on spot at density, scatter + gather cost 35 ms of a 76 ms product.
+// With `face_dot` (one per face), also each face's share of x.(M x): x^T M x = (P x)^T M_faces
+// (P x), the face-local slot values against their products, so CG's p.Ap needs no pass of its own.
+void apply_mass(SampleContext& ctx, const std::vector<float>& x, std::vector<float>& y, std::vector<float>& ys,
+                Vec4d* face_dot = nullptr) {
   const Mesh& mesh = ctx.mesh;
-  scatter_to_slots(mesh, ctx.colors, ctx.offsets, x.data(), xs.data(), ctx.threads);
+  const MeshColors& colors = ctx.colors;
   parallel_for(mesh.face_count(), 64, ctx.threads, [&](size_t begin, size_t end) {
+    std::vector<float> local_in, local_out;
     for (size_t f = begin; f < end; ++f) {
-      const uint32_t size = mesh.face_size(f), S = level_segments(ctx.colors.face_r[f]);
-      const float* __restrict in = xs.data() + 4 * ctx.offsets[f];
-      float* __restrict out = ys.data() + 4 * ctx.offsets[f];
-      std::fill(out, out + 4 * slot_count(size, S), 0.0f);
+      const uint32_t size = mesh.face_size(f), S = level_segments(colors.face_r[f]);
+      const uint64_t n_slots = slot_count(size, S);
+      local_in.resize(4 * n_slots);
+      local_out.assign(4 * n_slots, 0.0f);
+      const float* interior_in = x.data() + 4 * (colors.face_base() + colors.face_first[f]);
+      float* interior_out = y.data() + 4 * (colors.face_base() + colors.face_first[f]);
+      {
+        float* o = local_in.data();
+        for (uint32_t j = 0; j <= S; ++j) {
+          const uint32_t row = size == 3 ? S - j : S;
+          for (uint32_t i = 0; i <= row; ++i, o += 4) {
+            uint32_t k, pos;
+            if (boundary_position(size, S, i, j, &k, &pos)) {
+              slot_value(mesh, colors, x.data(), f, i, j, o);
+            } else {
+              for (int c = 0; c < 4; ++c) o[c] = interior_in[c];
+              interior_in += 4;
+            }
+          }
+        }
+      }
+      const float* __restrict in = local_in.data();
+      float* __restrict out = local_out.data();
       auto cell = [&](const uint64_t* s, int n, const double* m) {  // m: n x n local mass
         for (int a = 0; a < n; ++a)
           for (int b = 0; b < n; ++b) {
@@ -103,13 +137,38 @@ void apply_mass(SampleContext& ctx, const std::vector<float>& x, std::vector<flo
       }
       if (face_dot) {
         Vec4d d{0, 0, 0, 0};
-        for (uint64_t k = 0, n = slot_count(size, S); k < n; ++k)
+        for (uint64_t k = 0; k < n_slots; ++k)
           for (int c = 0; c < 4; ++c) d[c] += double(in[4 * k + c]) * out[4 * k + c];
         face_dot[f] = d;
       }
+      float* slots_out = ys.data() + 4 * ctx.offsets[f];
+      const float* o = out;
+      for (uint32_t j = 0; j <= S; ++j) {
+        const uint32_t row = size == 3 ? S - j : S;
+        for (uint32_t i = 0; i <= row; ++i, o += 4, slots_out += 4) {
+          uint32_t k, pos;
+          float* dst = interior_out;
+          if (boundary_position(size, S, i, j, &k, &pos))
+            dst = slots_out;
+          else
+            interior_out += 4;
+          for (int c = 0; c < 4; ++c) dst[c] = o[c];
+        }
+      }
     }
   });
-  gather_from_slots(mesh, ctx.colors, ctx.offsets, ctx.gather, ys.data(), y.data(), ctx.threads, 4);
+  // Vertex and edge samples: the sum of their boundary slots' results, in the gather's fixed order.
+  const BoundaryGather& g = ctx.gather;
+  parallel_for(colors.face_base(), 4096, ctx.threads, [&](size_t begin, size_t end) {
+    for (size_t s = begin; s < end; ++s) {
+      double acc[4] = {0, 0, 0, 0};
+      for (uint64_t e = g.first[s]; e < g.first[s + 1]; ++e) {
+        const float* in = ys.data() + 4 * g.slot[e];
+        for (int c = 0; c < 4; ++c) acc[c] += double(g.weight[e]) * in[c];
+      }
+      for (int c = 0; c < 4; ++c) y[4 * s + c] = float(acc[c]);
+    }
+  });
 }
 
 // Per-channel sums over fixed chunks of kChunk samples, each chunk's partial summed in chunk
@@ -136,9 +195,9 @@ std::array<Vec4d, K> reduce(size_t N, int threads, const Body& body) {
 }  // namespace
 
 void apply_mass(SampleContext& ctx, const std::vector<float>& x, std::vector<float>& y) {
-  std::vector<float> xs(4 * ctx.slot_total()), ys(4 * ctx.slot_total());
+  std::vector<float> ys(4 * ctx.slot_total());
   y.resize(x.size());
-  apply_mass(ctx, x, y, xs, ys);
+  apply_mass(ctx, x, y, ys);
 }
 
 void sample_fit(SampleContext& ctx, std::vector<float>& point, std::vector<float>& residual,
@@ -153,7 +212,7 @@ void sample_fit(SampleContext& ctx, std::vector<float>& point, std::vector<float
   std::vector<float>& x = ctx.colors.colors;  // the area colors point + D^-1 residual on entry
   std::vector<float>& r = residual;          // b - M point = residual: becomes b - M x
   std::vector<float>& Ap = point;            // after the swap below (reused: fewer fresh pages)
-  std::vector<float> p(4 * N), xs(4 * ctx.slot_total()), ys(4 * ctx.slot_total());
+  std::vector<float> p(4 * N), ys(4 * ctx.slot_total());
   std::vector<float> inv_mass(N);
   std::vector<Vec4d> face_dot(ctx.mesh.face_count());
   // CG starts from the point colors, where the residual is area's own residual (no mass product),
@@ -197,7 +256,7 @@ void sample_fit(SampleContext& ctx, std::vector<float>& point, std::vector<float
   int it = 0;
   ctx.progress.phase(0.0, 1.0);
   while (!converged() && it < max_iter) {
-    apply_mass(ctx, p, Ap, xs, ys, face_dot.data());
+    apply_mass(ctx, p, Ap, ys, face_dot.data());
     Vec4d pAp{0, 0, 0, 0};
     for (const Vec4d& d : face_dot)  // in face order: the same for any thread count
       for (int c = 0; c < 4; ++c) pAp[c] += d[c];
