@@ -201,7 +201,7 @@ void apply_mass(SampleContext& ctx, const std::vector<float>& x, std::vector<flo
 }
 
 void sample_fit(SampleContext& ctx, std::vector<float>& point, std::vector<float>& residual,
-                const std::vector<float>& mass, SampleStats& stats) {
+                std::vector<float>& mass, SampleStats& stats) {
   if (ctx.options.fit_iterations <= 0) {  // no iteration: the area colors as they are
     stats.fit_iterations = 0;
     stats.fit_residual = 0;
@@ -213,7 +213,7 @@ void sample_fit(SampleContext& ctx, std::vector<float>& point, std::vector<float
   std::vector<float>& r = residual;          // b - M point = residual: becomes b - M x
   std::vector<float>& Ap = point;            // after the swap below (reused: fewer fresh pages)
   std::vector<float> p(4 * N), ys(4 * ctx.slot_total());
-  std::vector<float> inv_mass(N);
+  std::vector<float>& inv_mass = mass;  // inverted in place below (blub: 42 MB not allocated)
   std::vector<Vec4d> face_dot(ctx.mesh.face_count());
   // CG starts from the point colors, where the residual is area's own residual (no mass product),
   // and its first direction D^-1 residual is area's correction: the first iterate is the best
@@ -225,9 +225,10 @@ void sample_fit(SampleContext& ctx, std::vector<float>& point, std::vector<float
   const std::array<Vec4d, 3> init = reduce<3>(N, threads, [&](size_t begin, size_t end, std::array<Vec4d, 3>& sum) {
     Vec4d &bb = sum[0], &rz = sum[1], &rr = sum[2];
     for (size_t s = begin; s < end; ++s) {
-      inv_mass[s] = mass[s] > 0 ? 1.0f / mass[s] : 0.0f;
+      const float m = mass[s];
+      inv_mass[s] = m > 0 ? 1.0f / m : 0.0f;
       for (int c = 0; c < 4; ++c) {
-        const double lumped = double(mass[s]) * x[4 * s + c];
+        const double lumped = double(m) * x[4 * s + c];
         bb[c] += lumped * lumped;
         const float z = r[4 * s + c] * inv_mass[s];
         p[4 * s + c] = z;

@@ -46,8 +46,8 @@ void apply_mass(SampleContext& ctx, const std::vector<float>& x, std::vector<flo
 // Fit: solves M c = b, b = M c_point + residual, given area's outputs: the point colors, the
 // residual integrals and the lumped mass, with the area colors (c_point + residual / mass) in
 // ctx.colors (conjugate gradients from the point colors, first direction area's correction,
-// lumped-mass preconditioner). `point` and `residual` are overwritten.
+// lumped-mass preconditioner). `point`, `residual` and `mass` (inverted) are overwritten.
 void sample_fit(SampleContext& ctx, std::vector<float>& point, std::vector<float>& residual,
-                const std::vector<float>& mass, SampleStats& stats);
+                std::vector<float>& mass, SampleStats& stats);
 
 }  // namespace meshcolors
