@@ -32,10 +32,26 @@ using Vec4d = std::array<double, 4>;
 // interior back from slots: on spot at density, scatter + gather cost 35 ms of a 76 ms product.
 // With `face_dot` (one per face), also each face's share of x.(M x): x^T M x = (P x)^T M_faces
 // (P x), the face-local slot values against their products, so CG's p.Ap needs no pass of its own.
-void apply_mass(SampleContext& ctx, const std::vector<float>& x, std::vector<float>& y, std::vector<float>& ys,
-                Vec4d* face_dot = nullptr) {
+// With `update`, x is first replaced by CG's next direction, x = D^-1 r + beta x (vertex and edge
+// samples in a pass of their own, each face's interior while it is read), which saves CG a pass
+// over all samples per iteration.
+struct DirectionUpdate {
+  const float* r;
+  const float* inv_mass;
+  float beta[4];
+};
+void apply_mass(SampleContext& ctx, std::vector<float>& x, std::vector<float>& y, std::vector<float>& ys,
+                Vec4d* face_dot = nullptr, const DirectionUpdate* update = nullptr) {
   const Mesh& mesh = ctx.mesh;
   const MeshColors& colors = ctx.colors;
+  auto next_direction = [&](size_t s) {
+    for (int c = 0; c < 4; ++c)
+      x[4 * s + c] = update->r[4 * s + c] * update->inv_mass[s] + update->beta[c] * x[4 * s + c];
+  };
+  if (update)
+    parallel_for(colors.face_base(), 4096, ctx.threads, [&](size_t begin, size_t end) {
+      for (size_t s = begin; s < end; ++s) next_direction(s);
+    });
   parallel_for(mesh.face_count(), 64, ctx.threads, [&](size_t begin, size_t end) {
     std::vector<float> local_in, local_out;
     for (size_t f = begin; f < end; ++f) {
@@ -43,7 +59,8 @@ void apply_mass(SampleContext& ctx, const std::vector<float>& x, std::vector<flo
       const uint64_t n_slots = slot_count(size, S);
       local_in.resize(4 * n_slots);
       local_out.assign(4 * n_slots, 0.0f);
-      const float* interior_in = x.data() + 4 * (colors.face_base() + colors.face_first[f]);
+      size_t interior_sample = colors.face_base() + colors.face_first[f];
+      const float* interior_in = x.data() + 4 * interior_sample;
       float* interior_out = y.data() + 4 * (colors.face_base() + colors.face_first[f]);
       {
         float* o = local_in.data();
@@ -54,6 +71,7 @@ void apply_mass(SampleContext& ctx, const std::vector<float>& x, std::vector<flo
             if (boundary_position(size, S, i, j, &k, &pos)) {
               slot_value(mesh, colors, x.data(), f, i, j, o);
             } else {
+              if (update) next_direction(interior_sample++);
               for (int c = 0; c < 4; ++c) o[c] = interior_in[c];
               interior_in += 4;
             }
@@ -195,9 +213,9 @@ std::array<Vec4d, K> reduce(size_t N, int threads, const Body& body) {
 }  // namespace
 
 void apply_mass(SampleContext& ctx, const std::vector<float>& x, std::vector<float>& y) {
-  std::vector<float> ys(4 * ctx.slot_total());
+  std::vector<float> ys(4 * ctx.slot_total()), xc = x;
   y.resize(x.size());
-  apply_mass(ctx, x, y, ys);
+  apply_mass(ctx, xc, y, ys);
 }
 
 void sample_fit(SampleContext& ctx, std::vector<float>& point, std::vector<float>& residual,
@@ -255,9 +273,10 @@ void sample_fit(SampleContext& ctx, std::vector<float>& point, std::vector<float
   };
   const int max_iter = std::max(ctx.options.fit_iterations, 0);
   int it = 0;
+  DirectionUpdate update{r.data(), inv_mass.data(), {0, 0, 0, 0}};
   ctx.progress.phase(0.0, 1.0);
   while (!converged() && it < max_iter) {
-    apply_mass(ctx, p, Ap, ys, face_dot.data());
+    apply_mass(ctx, p, Ap, ys, face_dot.data(), it > 0 ? &update : nullptr);
     Vec4d pAp{0, 0, 0, 0};
     for (const Vec4d& d : face_dot)  // in face order: the same for any thread count
       for (int c = 0; c < 4; ++c) pAp[c] += d[c];
@@ -275,12 +294,8 @@ void sample_fit(SampleContext& ctx, std::vector<float>& point, std::vector<float
           rr_new[c] += double(rv) * rv;
         }
     });
-    float beta[4];
-    for (int c = 0; c < 4; ++c) beta[c] = (active[c] && rz[c] > 0) ? float(sums[0][c] / rz[c]) : 0.0f;
-    parallel_for(N, kChunk, threads, [&](size_t begin, size_t end) {
-      for (size_t s = begin; s < end; ++s)
-        for (int c = 0; c < 4; ++c) p[4 * s + c] = r[4 * s + c] * inv_mass[s] + beta[c] * p[4 * s + c];
-    });
+    // p = D^-1 r + beta p happens in the next mass product (if there is one).
+    for (int c = 0; c < 4; ++c) update.beta[c] = (active[c] && rz[c] > 0) ? float(sums[0][c] / rz[c]) : 0.0f;
     rz = sums[0], rr = sums[1];
     ++it;
     if (!ctx.progress.report(size_t(it), size_t(max_iter))) break;
