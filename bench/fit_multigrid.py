@@ -11,9 +11,14 @@ interpreter (two builds of the module cannot share one); a child alternates area
 suffer less from other jobs on a shared machine). RMSE: mc.texture_error (SPEC 6, 8-bit sRGB).
 
 Goal 4 (printed, not asserted): fit@density costs <= 2x area@density (same module, run and
-threads, best wall seconds) with an RMSE no more than 0.1% above the baseline's fit (the old
-solver); without --baseline the error half is not evaluated. goals() returns
-[(goal name, met, figures)].
+threads) with an RMSE no more than 0.1% above the baseline's fit (the old solver); without
+--baseline the error half is not evaluated. Cost = the least process CPU seconds: on the shared
+2-core machine the wall time of one call varied 2x between repeats (spot area 0.85..2.3 s for
+0.50..0.53 s of CPU), so wall seconds measure the other jobs; both ratios are printed. A second
+row reports the solver itself: issue 13 asked for a multilevel one over the mip levels, which
+was not built (sample_fit.cpp's header says why: CG with the lumped mass gains ~1/3 per step
+independently of the lattice spacing, and its slow modes are the oscillating ones a coarse
+lattice cannot represent). goals() returns [(goal name, met, figures)].
 """
 from __future__ import annotations
 
@@ -102,18 +107,25 @@ def goals(results: dict | None = None, baseline: str | None = None, repeat: int 
         new, base = r["new"], r["base"]
         ratio = new["fit"]["seconds"] / new["area"]["seconds"]
         cpu_ratio = new["fit"]["cpu_seconds"] / new["area"]["cpu_seconds"]
-        figures = (f"fit {new['fit']['seconds']:.3f} s / area {new['area']['seconds']:.3f} s = {ratio:.2f}x "
-                   f"(cpu {cpu_ratio:.2f}x), {new['fit']['iterations']} iterations, RMSE {new['fit']['rmse']:.5f}")
-        met = ratio <= 2.0
+        figures = (f"cpu: fit {new['fit']['cpu_seconds']:.3f} s / area {new['area']['cpu_seconds']:.3f} s = "
+                   f"{cpu_ratio:.2f}x (wall {ratio:.2f}x), {new['fit']['iterations']} iterations, "
+                   f"RMSE {new['fit']['rmse']:.5f}")
+        met = cpu_ratio <= 2.0
         if base:
-            old_ratio = base["fit"]["seconds"] / base["area"]["seconds"]
+            old_ratio = base["fit"]["cpu_seconds"] / base["area"]["cpu_seconds"]
             met = met and new["fit"]["rmse"] <= base["fit"]["rmse"] * RMSE_SLACK
-            figures += (f"; old solver: fit {base['fit']['seconds']:.3f} s / area {base['area']['seconds']:.3f} s = "
-                        f"{old_ratio:.2f}x, {base['fit']['iterations']} iterations, RMSE {base['fit']['rmse']:.5f}")
+            figures += (f"; old solver: cpu fit {base['fit']['cpu_seconds']:.3f} s / area "
+                        f"{base['area']['cpu_seconds']:.3f} s = {old_ratio:.2f}x, {base['fit']['iterations']} "
+                        f"iterations, RMSE {base['fit']['rmse']:.5f}")
         else:
             met = False
             figures += "; no --baseline: the old solver's RMSE not measured, error half not evaluated"
         out.append((f"4 {model}: fit@density <= 2x area@density, RMSE <= old fit's", met, figures))
+    if results:
+        its = ", ".join(f"{m} {r['new']['fit']['iterations']}" for m, r in results.items())
+        out.append(("4 solver: multilevel over the mesh-color mip levels", False,
+                    f"not built: one-grid CG from the point colors, lumped-mass preconditioned; iterations to "
+                    f"|r|/|b| < 1e-5: {its} (see cpp/src/sample_fit.cpp's header for why coarse grids do not help)"))
     return out
 
 
