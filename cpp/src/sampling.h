@@ -43,8 +43,11 @@ std::vector<float> sample_area(SampleContext& ctx, std::vector<float>* residual,
 // y = M x, the lattice's mass matrix in the options' measure.
 void apply_mass(SampleContext& ctx, const std::vector<float>& x, std::vector<float>& y);
 
-// Fit: solves M c = b from the colors already in ctx.colors (conjugate gradients, lumped-mass
-// preconditioner).
-void sample_fit(SampleContext& ctx, const std::vector<float>& b, const std::vector<float>& mass, SampleStats& stats);
+// Fit: solves M c = b, b = M c_point + residual, given area's outputs: the point colors, the
+// residual integrals and the lumped mass, with the area colors (c_point + residual / mass) in
+// ctx.colors (conjugate gradients from the point colors, first direction area's correction,
+// lumped-mass preconditioner). `point`, `residual` and `mass` (inverted) are overwritten.
+void sample_fit(SampleContext& ctx, std::vector<float>& point, std::vector<float>& residual,
+                std::vector<float>& mass, SampleStats& stats);
 
 }  // namespace meshcolors
