@@ -106,11 +106,15 @@ const Spelling<Weighting> kWeightings[] = {{Weighting::Texture, "texture"}, {Wei
 // "rmse:X" (the error target X on the 8-bit sRGB scale); also any object with an `rmse`
 // attribute (meshcolors.ErrorTarget) and digit strings ("4"), as command lines pass them.
 void set_resolution(SampleOptions& o, py::handle h) {
-  const char* help = "resolution must be an int r, 'density' or 'rmse:X' (an error target), not ";
+  const char* help = "resolution must be an int r, 'density', 'auto' or 'rmse:X' (an error target), not ";
   if (PyUnicode_Check(h.ptr())) {
     const std::string s = h.cast<std::string>();
     if (s == "density") {
       o.policy = Policy::Density;
+      return;
+    }
+    if (s == "auto") {
+      o.policy = Policy::Auto;
       return;
     }
     if (s.rfind("rmse:", 0) == 0) {
@@ -143,6 +147,7 @@ py::object get_resolution(const SampleOptions& o) {
   switch (o.policy) {
     case Policy::Fixed: return py::int_(o.fixed_r);
     case Policy::Density: return py::str("density");
+    case Policy::Auto: return py::str("auto");
     case Policy::ErrorTarget:
     default: return py::str("rmse:" + std::string(py::repr(py::float_(o.target_rmse))));
   }
@@ -172,12 +177,15 @@ const std::vector<Field<SampleOptions>>& sample_fields() {
                  "'fit' (L2-optimal, conjugate gradients from area) or 'average' (plain hat average, for comparison)",
        [](const O& o) { return py::object(py::str(spelling_of(o.method, kMethods))); },
        [](O& o, py::handle h) { o.method = parse_spelling(h, "method", kMethods); }},
-      {"resolution", "an int r (every face S = 2**r), 'density' (S_f from the source's texel density) or "
-                     "'rmse:X' (per face the smallest S_f whose RMSE, 8-bit sRGB scale, is at most X)",
+      {"resolution", "an int r (every face S = 2**r), 'density' (S_f from the source's texel density), "
+                     "'rmse:X' (the fewest samples whose estimated texture-space RMSE, 8-bit sRGB scale, is at "
+                     "most X) or 'auto' (the same for target_rmse, with at most sample_budget samples per "
+                     "covered source texel)",
        get_resolution, set_resolution},
       MC_INT(O, fixed_r, "the r of an int resolution (setting resolution = r sets it); kept under other policies"),
-      MC_FLOAT(O, target_rmse, "the X of resolution = 'rmse:X' (which sets it); kept under other policies"),
-      MC_INT(O, max_r, "cap on r for 'density' and 'rmse:X'"),
+      MC_FLOAT(O, target_rmse, "the X of resolution = 'rmse:X' (which sets it) and the target of 'auto'"),
+      MC_FLOAT(O, sample_budget, "'auto': at most this many samples per covered source texel"),
+      MC_INT(O, max_r, "cap on r for 'density', 'rmse:X' and 'auto'"),
       MC_FLOAT(O, density_scale, "'density': S_f >= scale x the face's longest UV edge in source texels"),
       MC_FLOAT(O, supersample, "area/fit quadrature cells per source texel along a lattice cell"),
       MC_INT(O, max_quadrature, "cap on quadrature subdivisions per lattice cell edge"),

@@ -16,6 +16,37 @@ inline void to_srgb8(const float* rgba, float out[3]) {
   }
 }
 
+// linear_to_srgb x 255 through a 4096-interval table with linear interpolation (the error-target
+// estimate converts every texel at every level; std::pow there cost more than the lattice work).
+// Its largest deviation from the exact curve is below 0.05 on the 0..255 scale.
+inline float srgb8_fast(float v) {
+  struct Table {
+    float t[4098];
+    Table() {
+      for (int i = 0; i <= 4097; ++i) t[i] = 255.0f * linear_to_srgb(std::min(1.0f, float(i) / 4096.0f));
+    }
+  };
+  static const Table table;
+  if (!(v > 0)) return 0;
+  if (v >= 1) return 255.0f;
+  const float x = v * 4096.0f;
+  const int i = int(x);
+  return table.t[i] + (x - float(i)) * (table.t[i + 1] - table.t[i]);
+}
+
+// Squared difference summed over RGB between a source texel already on the 8-bit sRGB scale and
+// a linear premultiplied RGBA value (the estimate's version of ErrorSum::add).
+inline double srgb_error(const float* source_srgb8, const float* rgba) {
+  const float a = rgba[3];
+  double sum = 0;
+  for (int c = 0; c < 3; ++c) {
+    const float straight = a > 1e-6f ? rgba[c] / a : 0.0f;
+    const double d = double(source_srgb8[c]) - srgb8_fast(std::clamp(straight, 0.0f, 1.0f));
+    sum += d * d;
+  }
+  return sum;
+}
+
 struct ErrorSum {
   double squared = 0;         // over channels, sRGB scale
   double squared_linear = 0;  // over channels, linear light x 255 (what fit minimises)

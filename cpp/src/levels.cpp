@@ -2,12 +2,16 @@
 // error target (per face, the smallest S_f whose reconstruction error is under a threshold, so
 // faces whose content is flat get S = 1).
 #include <algorithm>
+#include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <string>
 
 #include "error_measure.h"
 #include "raster.h"
 #include "sampling.h"
+#include "texel_fetch.h"
 
 namespace meshcolors {
 
@@ -20,35 +24,404 @@ int density_level(const Mesh& mesh, size_t f, const Image& image, const SampleOp
   return std::clamp(r, 0, o.max_r);
 }
 
-// Texel centres the error-target estimate visits per face and level at most: larger footprints
-// are measured on a regular subsample (for_each_covered_texel), so the cost per face is bounded.
+// Texel centres the error-target estimate reads per face at most: larger footprints are measured
+// on a regular subsample (for_each_covered_texel), so the cost per face is bounded.
 constexpr uint64_t kEstimateTexels = uint64_t(1) << 18;
 
-// RMSE of face f alone at S segments, its lattice from the face-restricted area integrals;
-// +inf when the face covers texels but none could be visited (beyond 2^52 texels, or a sliver
-// between the subsample's grid points): unknown, so the caller does not take it for flat.
-double face_error(const Mesh& mesh, size_t f, uint32_t S, const Image& image, const SampleOptions& o,
-                  std::vector<float>& num, std::vector<float>& den) {
-  const uint32_t size = mesh.face_size(f);
-  const uint64_t n = slot_count(size, S);
-  num.resize(4 * n);
-  den.resize(n);
-  integrate_face(mesh, f, S, image, o, nullptr, num.data(), den.data(), face_weight_scale(mesh, f, image, o.weighting));
-  for (uint64_t s = 0; s < n; ++s)
-    for (int c = 0; c < 4; ++c) num[4 * s + c] = den[s] > 0 ? num[4 * s + c] / den[s] : 0.0f;
-  ErrorSum sum;
-  auto slot = [&](uint32_t i, uint32_t j, float v[4]) {
-    const float* p = &num[4 * slot_index(size, S, i, j)];
-    for (int c = 0; c < 4; ++c) v[c] = p[c];
-  };
-  const uint64_t stride = for_each_covered_texel(mesh, f, image, [&](int tx, int ty, double x, double y) {
-    float value[4];
-    evaluate_lattice(size, S, float(x), float(y), Filter::Linear, slot, value);
-    sum.add(&image.texels[(size_t(ty) * image.width + tx) * 4], value);
-  }, kEstimateTexels, kEstimateTexels);
-  if (sum.texels == 0 && stride != 1) return INFINITY;
-  return sum.rmse();
+// Coarser edges measured per level of a face (FaceCurve::extra).
+constexpr int kEdgeLevels = 2;
+
+// See choose_levels_with_progress.
+constexpr double kCalibration = 1.0;
+
+// Texels per lattice cell the estimate reads at most on coarse levels (face_curve).
+constexpr size_t kTexelsPerCell = 16;
+
+// Bisection steps on log2 lambda: 18 over [-30, 40] without the sweeps, then 8 over +-4 with them
+// (a final step of 8 / 2^8 = 0.03 in log2, a 2% step in price).
+constexpr int kBisections = 18;
+constexpr int kRefinements = 8;
+
+// What the allocation knows of one face: its estimated squared error (sum over the face's texels
+// and RGB channels, 8-bit sRGB scale, each texel weighted by the texels it stands for) at every
+// level r <= hi with every edge at r, plus what coarsening one edge k to level e < r adds
+// (edge_extra[(r * (hi + 1) + e) * size + k]), and the covered texels.
+struct FaceCurve {
+  int hi = 0;
+  bool unknown = false;  // texels covered but none visited: kept at the density level
+  double texels = 0;
+  std::vector<double> error;       // hi + 1
+  std::vector<double> edge_extra;  // (hi + 1)^2 x size
+  // Edges more than kEdgeLevels below the face are not measured (each costs a pass over the
+  // texels along the edge): their cost is extrapolated, doubling per level (a blend over twice
+  // the span; pessimistic for steps, about right for smooth content).
+  double extra(int r, int e, uint32_t k, uint32_t size) const {
+    if (e >= r) return 0.0;
+    const int measured = std::max(e, r - kEdgeLevels);
+    return std::ldexp(edge_extra[(size_t(r) * (hi + 1) + measured) * size + k], measured - e);
+  }
+};
+
+// The linear interpolation weights of face coordinates (x, y) on the lattice at S segments: the
+// cell's corner slots and their weights (evaluate_lattice's cells). Returns the count (3 or 4).
+int cell_weights(uint32_t size, uint32_t S, double x, double y, uint32_t ci[4], uint32_t cj[4], float w[4]) {
+  x = std::clamp(x, 0.0, 1.0), y = std::clamp(y, 0.0, 1.0);
+  if (size == 3) {
+    if (x + y > 1) {
+      const double s = x + y;
+      x /= s, y /= s;
+    }
+    const double X = x * S, Y = y * S;
+    const int64_t i = std::clamp<int64_t>(int64_t(X), 0, int64_t(S) - 1);
+    const int64_t j = std::clamp<int64_t>(int64_t(Y), 0, int64_t(S) - 1 - i);
+    const double fx = X - double(i), fy = Y - double(j);
+    if (i + j == int64_t(S) - 1 || fx + fy <= 1) {
+      ci[0] = uint32_t(i), cj[0] = uint32_t(j), w[0] = float(std::max(0.0, 1 - fx - fy));
+      ci[1] = uint32_t(i + 1), cj[1] = uint32_t(j), w[1] = float(std::max(0.0, fx));
+      ci[2] = uint32_t(i), cj[2] = uint32_t(j + 1), w[2] = float(std::max(0.0, fy));
+    } else {
+      ci[0] = uint32_t(i + 1), cj[0] = uint32_t(j + 1), w[0] = float(std::max(0.0, fx + fy - 1));
+      ci[1] = uint32_t(i), cj[1] = uint32_t(j + 1), w[1] = float(std::max(0.0, 1 - fx));
+      ci[2] = uint32_t(i + 1), cj[2] = uint32_t(j), w[2] = float(std::max(0.0, 1 - fy));
+    }
+    return 3;
+  }
+  const double X = x * S, Y = y * S;
+  const int64_t i = std::clamp<int64_t>(int64_t(X), 0, int64_t(S) - 1);
+  const int64_t j = std::clamp<int64_t>(int64_t(Y), 0, int64_t(S) - 1);
+  const float fx = float(X - double(i)), fy = float(Y - double(j));
+  ci[0] = uint32_t(i), cj[0] = uint32_t(j), w[0] = (1 - fx) * (1 - fy);
+  ci[1] = uint32_t(i + 1), cj[1] = uint32_t(j), w[1] = fx * (1 - fy);
+  ci[2] = uint32_t(i + 1), cj[2] = uint32_t(j + 1), w[2] = fx * fy;
+  ci[3] = uint32_t(i), cj[3] = uint32_t(j + 1), w[3] = (1 - fx) * fy;
+  return 4;
 }
+
+// Lattice coordinates of position `pos` along face edge k (boundary_position's inverse).
+void edge_lattice_ij(uint32_t size, uint32_t S, uint32_t k, uint32_t pos, uint32_t* i, uint32_t* j) {
+  if (size == 3) {
+    const uint32_t c[3][2] = {{pos, 0}, {S - pos, pos}, {0, S - pos}};
+    *i = c[k][0], *j = c[k][1];
+  } else {
+    const uint32_t c[4][2] = {{pos, 0}, {S, pos}, {S - pos, S}, {0, S - pos}};
+    *i = c[k][0], *j = c[k][1];
+  }
+}
+
+uint64_t edge_slot(uint32_t size, uint32_t S, uint32_t k, uint32_t pos) {
+  uint32_t i, j;
+  edge_lattice_ij(size, S, k, pos, &i, &j);
+  return slot_index(size, S, i, j);
+}
+
+// The estimate of one face (goal: the area sampler's texture-space error without sampling the
+// face at every r). The face's covered texels are read once (value, sRGB value, face
+// coordinates); then for each r the area sampler is imitated on them: point taps at the lattice
+// points, plus the hat average over the texels of what the taps' interpolation misses (area's one
+// Jacobi step, with the texel centres as quadrature), and the error of the interpolation of those
+// values at every texel. A coarser shared edge at level e (the layout gives an edge the lowest
+// level of its faces) replaces the edge's slots by the linear blend of the slots at the coarse
+// positions; what that adds is measured per edge, on the texels of the cells touching it.
+FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi) {
+  const Image& image = images[mesh.face_image[f]];
+  FaceCurve out;
+  out.hi = hi;
+  const uint32_t size = mesh.face_size(f);
+  std::vector<float> pos, lin, srgb;
+  const uint64_t stride = for_each_covered_texel(mesh, f, image, [&](int tx, int ty, double x, double y) {
+    const float* t = &image.texels[(size_t(ty) * image.width + tx) * 4];
+    pos.push_back(float(x)), pos.push_back(float(y));
+    for (int c = 0; c < 4; ++c) lin.push_back(t[c]);
+    float s[3];
+    to_srgb8(t, s);
+    for (int c = 0; c < 3; ++c) srgb.push_back(s[c]);
+  }, kEstimateTexels, kEstimateTexels);
+  const size_t n = pos.size() / 2;
+  const double w = double(stride) * double(stride);
+  out.texels = w * double(n);
+  // Past about two lattice cells per covered texel the reconstruction gains nothing the estimate
+  // could see (its texels are the face's), and each level costs 4x the previous one.
+  if (out.texels > 0) hi = std::min(hi, int(std::ceil(0.5 * std::log2(2.0 * out.texels))) + 1);
+  out.hi = hi;
+  out.error.assign(hi + 1, 0.0);
+  out.edge_extra.assign(size_t(hi + 1) * (hi + 1) * size, 0.0);
+  if (n == 0) {
+    out.unknown = stride != 1;
+    return out;
+  }
+  const float* t0 = mesh.uv(mesh.corner(f, 0));
+  const TexelFrame frame = texel_frame(image, t0[0], t0[1]);
+  glm::vec2 c[4];
+  for (uint32_t k = 0; k < size; ++k) {
+    const float* t = mesh.uv(mesh.corner(f, k));
+    frame.local(image, t[0], t[1], &c[k].x, &c[k].y);
+  }
+  // A texel's cell at the current level: slots, weights, and each slot's face edge and position.
+  struct Cell {
+    uint32_t t = 0;
+    int m = 0;
+    uint32_t s[4] = {0, 0, 0, 0}, pos[4] = {0, 0, 0, 0};
+    float w[4] = {0, 0, 0, 0};
+    uint8_t edge[4] = {255, 255, 255, 255};
+    float value[4] = {0, 0, 0, 0};
+    float error = 0;
+  };
+  std::vector<Cell> cells;
+  std::vector<float> val, num, den, share;
+  std::vector<uint8_t> used;
+  // The face's seam edges: the other face and its edge, and whether it runs the same way.
+  struct SeamSide {
+    uint32_t k, g, kg;
+    bool same;
+  };
+  std::vector<SeamSide> seams;
+  for (uint32_t k = 0; k < size; ++k) {
+    const uint32_t e = mesh.face_edges[mesh.face_first[f] + k];
+    for (uint32_t s = mesh.edge_side_first[e]; s < mesh.edge_side_first[e + 1]; ++s) {
+      const uint32_t g = mesh.edge_sides[s] / 4, kg = mesh.edge_sides[s] % 4;
+      if (g == f) continue;
+      const uint32_t sg = mesh.face_size(g);
+      const bool same = mesh.vertex(g, kg) == mesh.vertex(f, k);
+      const float* f0 = mesh.uv(mesh.corner(f, k));
+      const float* f1 = mesh.uv(mesh.corner(f, (k + 1) % size));
+      const float* g0 = mesh.uv(mesh.corner(g, same ? kg : (kg + 1) % sg));
+      const float* g1 = mesh.uv(mesh.corner(g, same ? (kg + 1) % sg : kg));
+      const bool seam = mesh.face_image[g] != mesh.face_image[f] || f0[0] != g0[0] || f0[1] != g0[1] ||
+                        f1[0] != g1[0] || f1[1] != g1[1];
+      if (seam) seams.push_back({k, g, kg, same});
+    }
+  }
+  std::vector<uint32_t> edge_cells;
+  for (int r = 0; r <= hi; ++r) {
+    const uint32_t S = level_segments(r);
+    const uint64_t slots = slot_count(size, S);
+    // Coarse levels read every step-th texel (raster order, so a regular subsample) to keep about
+    // kTexelsPerCell per lattice cell: averages over a cell need no more, and the cost per level
+    // stays near min(texels, 16 x cells) instead of texels x levels.
+    const size_t step = std::max<size_t>(1, n / (kTexelsPerCell * size_t(S) * S));
+    const double wr = w * double(step);
+    val.assign(4 * slots, 0.0f);
+    share.assign(slots, 1.0f);  // this face's share of the residual average at each slot
+    num.assign(4 * slots, 0.0f);
+    den.assign(slots, 0.0f);
+    // Pass 1: each texel's cell (kept for the passes below), then point taps at the slots used.
+    cells.clear();
+    used.assign(slots, 0);
+    for (size_t t = 0; t < n; t += step) {
+      Cell cell;
+      uint32_t ci[4], cj[4];
+      cell.t = uint32_t(t);
+      cell.m = cell_weights(size, S, pos[2 * t], pos[2 * t + 1], ci, cj, cell.w);
+      for (int k = 0; k < cell.m; ++k) {
+        cell.s[k] = uint32_t(slot_index(size, S, ci[k], cj[k]));
+        // Edge k of a slot strictly inside a face edge (corners never move with an edge's level).
+        uint32_t edge, p = 0;
+        cell.edge[k] = uint8_t(boundary_position(size, S, ci[k], cj[k], &edge, &p) && p != 0 ? edge : 255);
+        cell.pos[k] = p;
+        if (!used[cell.s[k]]) {
+          used[cell.s[k]] = 1;
+          const float x = float(ci[k]) / float(S), y = float(cj[k]) / float(S);
+          const glm::vec2 q = size == 3 ? c[0] + x * (c[1] - c[0]) + y * (c[2] - c[0])
+                                        : (1 - x) * (1 - y) * c[0] + x * (1 - y) * c[1] + x * y * c[2] + (1 - x) * y * c[3];
+          fetch_bilinear(image, frame, q.x, q.y, &val[4 * cell.s[k]]);
+        }
+      }
+      cells.push_back(cell);
+    }
+    // Edge slots no texel's cell uses are still needed as the ends of coarse-edge blends.
+    for (uint32_t k = 0; k < size && r > 0; ++k)
+      for (uint32_t p = 0; p <= S; ++p) {
+        const uint64_t slot = edge_slot(size, S, k, p);
+        if (used[slot]) continue;
+        used[slot] = 1;
+        uint32_t i, j;
+        edge_lattice_ij(size, S, k, p, &i, &j);
+        const float fx = float(i) / float(S), fy = float(j) / float(S);
+        const glm::vec2 q = size == 3 ? c[0] + fx * (c[1] - c[0]) + fy * (c[2] - c[0])
+                                      : (1 - fx) * (1 - fy) * c[0] + fx * (1 - fy) * c[1] + fx * fy * c[2] + (1 - fx) * fy * c[3];
+        fetch_bilinear(image, frame, q.x, q.y, &val[4 * slot]);
+      }
+    // Seams: a sample on an edge whose other face maps it elsewhere in UV holds the average of
+    // the taps there and here (sample_point), so the estimate averages in the other side's tap.
+    for (const SeamSide& side : seams) {
+      const Image& other = images[mesh.face_image[side.g]];
+      const uint32_t sg = mesh.face_size(side.g);
+      const float* a = mesh.uv(mesh.corner(side.g, side.kg));
+      const float* b = mesh.uv(mesh.corner(side.g, (side.kg + 1) % sg));
+      for (uint32_t p = 0; p <= S; ++p) {
+        const double t = double(side.same ? p : S - p) / double(S);
+        const double u = a[0] + t * (b[0] - a[0]), vv = a[1] + t * (b[1] - a[1]);
+        const TexelFrame fr = texel_frame(other, u, vv);
+        float lx, ly, tap[4];
+        fr.local(other, u, vv, &lx, &ly);
+        fetch_bilinear(other, fr, lx, ly, tap);
+        const uint64_t slot = edge_slot(size, S, side.k, p);
+        float* dst = &val[4 * slot];
+        for (int ch = 0; ch < 4; ++ch) dst[ch] = 0.5f * (dst[ch] + tap[ch]);
+        share[slot] = 0.5f;
+      }
+    }
+    // Pass 2: area's residual (what the taps' interpolation misses) averaged into the slots.
+    for (const Cell& cell : cells) {
+      float interp[4] = {0, 0, 0, 0};
+      for (int k = 0; k < cell.m; ++k)
+        for (int ch = 0; ch < 4; ++ch) interp[ch] += cell.w[k] * val[4 * cell.s[k] + ch];
+      for (int k = 0; k < cell.m; ++k) {
+        for (int ch = 0; ch < 4; ++ch) num[4 * cell.s[k] + ch] += cell.w[k] * (lin[4 * cell.t + ch] - interp[ch]);
+        den[cell.s[k]] += cell.w[k];
+      }
+    }
+    // Texel centres stand for the area integral only while a hat holds several of them: on a
+    // lattice finer than the texels they would pull each slot onto the nearest texel, which the
+    // area sampler (integrating the bilinear texture) does not. Measured on spot at uniform
+    // r = 5 (about 6 cells per texel): 0.67 estimated without this, 1.09 measured.
+    const float coverage = float(std::min(1.0, out.texels / (double(S) * S)));
+    for (uint64_t s = 0; s < slots; ++s)
+      if (den[s] > 0)
+        for (int ch = 0; ch < 4; ++ch)
+          val[4 * s + ch] = std::clamp(val[4 * s + ch] + coverage * share[s] * num[4 * s + ch] / den[s], 0.0f, 1.0f);
+    // Pass 3: the error at every texel; the cells touching an edge are listed for what follows.
+    double sum = 0;
+    edge_cells.clear();
+    for (size_t ic = 0; ic < cells.size(); ++ic) {
+      Cell& cell = cells[ic];
+      float e[4] = {0, 0, 0, 0};
+      bool touch = false;
+      for (int k = 0; k < cell.m; ++k) {
+        for (int ch = 0; ch < 4; ++ch) e[ch] += cell.w[k] * val[4 * cell.s[k] + ch];
+        touch |= cell.edge[k] != 255 && cell.w[k] > 0;
+      }
+      for (int ch = 0; ch < 4; ++ch) cell.value[ch] = e[ch];
+      cell.error = float(srgb_error(&srgb[3 * cell.t], e));
+      sum += cell.error;
+      if (touch) edge_cells.push_back(uint32_t(ic));
+    }
+    out.error[r] = wr * sum;
+    // Edge k at level e < r: its slots strictly between the coarse positions (multiples of
+    // q = 2^(r - e)) become blends of the slots at them. Only texels of cells touching k change.
+    for (uint32_t k = 0; k < size && r > 0; ++k)
+      for (int el = std::max(0, r - kEdgeLevels); el < r; ++el) {
+        const uint32_t q = 1u << (r - el);
+        double extra = 0;
+        for (const uint32_t ic : edge_cells) {
+          const Cell& cell = cells[ic];
+          float a[4] = {cell.value[0], cell.value[1], cell.value[2], cell.value[3]};
+          bool moved = false;
+          for (int kk = 0; kk < cell.m; ++kk) {
+            if (cell.edge[kk] != k || cell.pos[kk] % q == 0) continue;
+            const uint32_t p = cell.pos[kk], lo = p / q * q;
+            const float tt = float(p - lo) / float(q);
+            const float* v0 = &val[4 * edge_slot(size, S, k, lo)];
+            const float* v1 = &val[4 * edge_slot(size, S, k, lo + q)];
+            const float* v = &val[4 * cell.s[kk]];
+            for (int ch = 0; ch < 4; ++ch) a[ch] += cell.w[kk] * ((1 - tt) * v0[ch] + tt * v1[ch] - v[ch]);
+            moved = true;
+          }
+          if (moved) extra += srgb_error(&srgb[3 * cell.t], a) - cell.error;
+        }
+        out.edge_extra[(size_t(r) * (hi + 1) + el) * size + k] = std::max(0.0, wr * extra);
+      }
+  }
+  return out;
+}
+
+// The allocation (a Lagrangian one: Shoham & Gersho 1988, "Efficient bit allocation for an
+// arbitrary set of quantizers"): for a price lambda per sample, every face takes the level that
+// minimises its estimated squared error plus lambda x its samples; lambda is then bisected so the
+// mesh's estimated error (texel-weighted, as texture_error aggregates it) meets the target with
+// the fewest samples. Edges couple neighbours (an edge takes its faces' lowest level), so after
+// the per-face choice a few sweeps of coordinate descent (ICM, Besag 1986) move each face to its
+// best level given its neighbours, counting what its level does to their shared edges.
+class Allocation {
+ public:
+  static constexpr int kSweeps = 2;
+  Allocation(const Mesh& mesh, const std::vector<FaceCurve>& curves) : mesh_(mesh), curves_(curves) {
+    const size_t F = mesh.face_count();
+    r_.assign(F, 0);
+    for (const FaceCurve& c : curves) texels_ += c.texels;
+    (void)F;
+  }
+  double texels() const { return texels_; }
+  const std::vector<uint8_t>& levels() const { return r_; }
+
+  // Levels for price lambda; returns the estimated squared error and writes the sample count.
+  double solve(double lambda, double* samples, int sweeps = kSweeps) {
+    const size_t F = mesh_.face_count();
+    for (size_t f = 0; f < F; ++f) {
+      const FaceCurve& c = curves_[f];
+      const uint32_t size = mesh_.face_size(f);
+      int best = c.hi;
+      if (!c.unknown) {
+        double best_cost = INFINITY;
+        for (int r = 0; r <= c.hi; ++r) {
+          const uint32_t S = level_segments(r);
+          const double cost = c.error[r] + lambda * (double(interior_count(size, S)) + 0.5 * size * (S - 1));
+          if (cost < best_cost) best_cost = cost, best = r;
+        }
+      }
+      r_[f] = uint8_t(best);
+    }
+    for (int sweep = 0; sweep < sweeps; ++sweep)
+      for (size_t f = 0; f < F; ++f) {
+        if (curves_[f].unknown) continue;
+        int best = r_[f];
+        double best_cost = INFINITY;
+        for (int r = 0; r <= curves_[f].hi; ++r) {
+          const double cost = local_cost(f, r, lambda);
+          if (cost < best_cost) best_cost = cost, best = r;
+        }
+        r_[f] = uint8_t(best);
+      }
+    *samples = double(count_samples(mesh_, r_.data()));
+    double error = 0;
+    for (size_t f = 0; f < F; ++f) error += face_total(f, r_[f], size_t(-1), 0);
+    return error;
+  }
+
+ private:
+
+  // Level of face f's edge k when f sits at r, with face `skip` (if any) at `skip_r`.
+  int edge_level(size_t f, uint32_t k, int r, size_t skip, int skip_r) const {
+    const uint32_t e = mesh_.face_edges[mesh_.face_first[f] + k];
+    int level = r;
+    for (uint32_t s = mesh_.edge_side_first[e]; s < mesh_.edge_side_first[e + 1]; ++s) {
+      const size_t g = mesh_.edge_sides[s] / 4;
+      if (g == f) continue;
+      level = std::min(level, g == skip ? skip_r : int(r_[g]));
+    }
+    return level;
+  }
+  // Face f's estimated error at level r, its edges at the levels the neighbours give them.
+  double face_total(size_t f, int r, size_t skip, int skip_r) const {
+    const FaceCurve& c = curves_[f];
+    const uint32_t size = mesh_.face_size(f);
+    double e = c.error[std::min(r, c.hi)];
+    if (r <= c.hi)
+      for (uint32_t k = 0; k < size; ++k) e += c.extra(r, edge_level(f, k, r, skip, skip_r), k, size);
+    return e;
+  }
+  // What depends on face f's level: its own error, its neighbours' errors and the samples of its
+  // interior and edges, at price lambda.
+  double local_cost(size_t f, int r, double lambda) const {
+    const uint32_t size = mesh_.face_size(f);
+    double cost = face_total(f, r, size_t(-1), 0) + lambda * double(interior_count(size, level_segments(r)));
+    for (uint32_t k = 0; k < size; ++k) {
+      const uint32_t e = mesh_.face_edges[mesh_.face_first[f] + k];
+      const int level = edge_level(f, k, r, size_t(-1), 0);
+      cost += lambda * double(level_segments(level) - 1);
+      for (uint32_t s = mesh_.edge_side_first[e]; s < mesh_.edge_side_first[e + 1]; ++s) {
+        const size_t g = mesh_.edge_sides[s] / 4;
+        if (g != f) cost += face_total(g, r_[g], f, r);
+      }
+    }
+    return cost;
+  }
+
+  const Mesh& mesh_;
+  const std::vector<FaceCurve>& curves_;
+  std::vector<uint8_t> r_;
+  double texels_ = 0;
+};
 
 }  // namespace
 
@@ -65,6 +438,7 @@ void validate(const SampleOptions& o) {
   range("threads", o.threads, 0, 65536);
   if (!(o.density_scale > 0) || !std::isfinite(o.density_scale)) throw Error("density_scale must be finite and > 0");
   if (!(o.target_rmse >= 0) || !std::isfinite(o.target_rmse)) throw Error("the error target must be finite and >= 0");
+  if (!(o.sample_budget > 0) || !std::isfinite(o.sample_budget)) throw Error("sample_budget must be finite and > 0");
   if (!(o.supersample > 0) || !std::isfinite(o.supersample) || o.supersample > 64)
     throw Error("supersample must be in (0, 64]");
   if (!(o.fit_tolerance >= 0) || !std::isfinite(o.fit_tolerance)) throw Error("fit_tolerance must be finite and >= 0");
@@ -91,24 +465,71 @@ void choose_levels_with_progress(const Mesh& mesh, const Image* images, size_t i
     for (size_t f = 0; f < F; ++f) out[f] = uint8_t(density_level(mesh, f, images[mesh.face_image[f]], o));
     return;
   }
+  const auto t_start = std::chrono::steady_clock::now();
   progress.phase(0, 1);
   progress.report(0, 1);  // a first call (and a chance to cancel) before any face is measured
   progress.check();
-  // One face per chunk: a face costs up to (max_r + 1) x (1024^2 quadrature sub-cells + 2^18 texels),
-  // so progress (and a cancel) gets through after every face. Each face's level depends on that
-  // face only, so the chunking does not change the result.
-  parallel_for(F, 1, o.threads, [&](size_t begin, size_t end) {
-    std::vector<float> num, den;
-    for (size_t f = begin; f < end; ++f) {
+  // Each face's curve depends on that face only, so the chunking does not change the result.
+  std::vector<FaceCurve> curves(F);
+  parallel_for(F, 8, o.threads, [&](size_t begin, size_t end) {
+    for (size_t f = begin; f < end && !progress.cancelled(); ++f) {
       const Image& image = images[mesh.face_image[f]];
-      const int hi = density_level(mesh, f, image, o);
-      int r = 0;
-      while (r < hi && !progress.cancelled() && face_error(mesh, f, level_segments(r), image, o, num, den) > o.target_rmse)
-        ++r;
-      out[f] = uint8_t(r);
+      curves[f] = face_curve(mesh, f, images, density_level(mesh, f, image, o));
     }
   }, &progress);
   progress.check();
+  const auto t_curves = std::chrono::steady_clock::now();
+  Allocation alloc(mesh, curves);
+  // The estimate's squared error against texture_error's on the area result, measured on spot
+  // and blub (bench/allocation.py prints both): kCalibration x estimate = measured.
+  const double budget = o.target_rmse * o.target_rmse * 3.0 * alloc.texels() / kCalibration;
+  const double max_samples = o.policy == Policy::Auto ? o.sample_budget * alloc.texels() : INFINITY;
+  // Bisection on log lambda: the largest price (fewest samples) whose estimate meets the target
+  // and, for Auto, the smallest whose samples fit the budget; the larger of the two wins.
+  auto meets = [&](double log2_lambda, int sweeps) {
+    double samples;
+    const double error = alloc.solve(std::exp2(log2_lambda), &samples, sweeps);
+    return error <= budget && samples <= max_samples;
+  };
+  // Bisection on log2 lambda over [-30, 40] (at 2^-30 every face sits at its cap, at 2^40 at
+  // r = 0): first without the sweeps (each face alone, the error still counted with its edges),
+  // then with them inside the bracket that found, +-4 around it.
+  std::vector<uint8_t> best;
+  if (meets(40, Allocation::kSweeps)) {
+    best = alloc.levels();
+  } else {
+    double lo = -30, hi = 40;
+    for (int it = 0; it < kBisections; ++it) {
+      const double mid = 0.5 * (lo + hi);
+      (meets(mid, 0) ? lo : hi) = mid;
+    }
+    lo = std::max(-30.0, lo - 4), hi = std::min(40.0, hi + 4);
+    for (int it = 0; it < kRefinements; ++it) {
+      const double mid = 0.5 * (lo + hi);
+      if (meets(mid, Allocation::kSweeps)) lo = mid, best = alloc.levels();
+      else hi = mid;
+    }
+    if (best.empty() && meets(lo, Allocation::kSweeps)) best = alloc.levels();
+    if (best.empty()) {  // the target is out of reach under the caps: the lowest error that fits
+      double samples;
+      if (o.policy == Policy::Auto) {
+        double a = -30, b = 40;
+        for (int it = 0; it < kBisections; ++it) {
+          const double mid = 0.5 * (a + b);
+          alloc.solve(std::exp2(mid), &samples, 0);
+          (samples <= max_samples ? b : a) = mid;
+        }
+        for (double x = b;; x += 0.25) {  // the sweeps can add samples: back off until it fits
+          alloc.solve(std::exp2(x), &samples);
+          if (samples <= max_samples || x >= 40) break;
+        }
+      } else {
+        alloc.solve(std::exp2(-30.0), &samples);
+      }
+      best = alloc.levels();
+    }
+  }
+  std::copy(best.begin(), best.end(), out);
 }
 
 void choose_levels(const Mesh& mesh, const Image* images, size_t image_count, const SampleOptions& options,

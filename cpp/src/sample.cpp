@@ -118,7 +118,7 @@ MeshColors sample(const Mesh& mesh, const Image* images, size_t image_count, con
   const auto start = std::chrono::steady_clock::now();
   Progress progress(&options.progress);
   std::vector<uint8_t> levels(mesh.face_count());
-  const bool slow_levels = options.policy == Policy::ErrorTarget;
+  const bool slow_levels = options.policy == Policy::ErrorTarget || options.policy == Policy::Auto;
   progress.scope(0, slow_levels ? 0.4 : 0.0);
   choose_levels_with_progress(mesh, images, image_count, options, levels.data(), progress);
   progress.scope(slow_levels ? 0.4 : 0.0, 1.0);

@@ -252,7 +252,7 @@ MeshColors mip_level(const Mesh& mesh, const MeshColors& colors, int level, int 
 
 // Average is SPEC 4's plain hat-function average, kept for comparison (area is better).
 enum class Method { Point, Area, Fit, Average };
-enum class Policy { Fixed, Density, ErrorTarget };
+enum class Policy { Fixed, Density, ErrorTarget, Auto };
 // The measure area and fit integrate with. Texture: source texels (UV area x image size), so
 // fit minimises exactly the texture-space error of SPEC 6 and area sits between point and fit
 // in it. Surface: 3D surface area, which weighs faces by their size on screen instead.
@@ -260,11 +260,12 @@ enum class Weighting { Texture, Surface };
 
 struct SampleOptions {
   Method method = Method::Area;
-  Policy policy = Policy::Density;
+  Policy policy = Policy::Auto;  // levels.cpp and README say why (issue 13: 1.5x texels, RMSE)
   int fixed_r = 4;             // Policy::Fixed: r for every face
-  int max_r = 8;               // cap for Density and ErrorTarget (<= kMaxLevel)
+  int max_r = 8;               // cap for Density, ErrorTarget and Auto (<= kMaxLevel)
   double density_scale = 1.0;  // Density: S_f >= scale * longest UV edge in source texels
-  double target_rmse = 2.0;    // ErrorTarget: per-face RMSE on the 8-bit sRGB scale
+  double target_rmse = 0.85;   // ErrorTarget, Auto: the mesh's texture-space RMSE, 8-bit sRGB scale
+  double sample_budget = 1.5;  // Auto: at most this many samples per covered source texel
   double supersample = 1.0;    // area/fit quadrature cells per source texel along a lattice cell
   int max_quadrature = 64;     // cap on quadrature subdivisions per lattice cell edge
   Weighting weighting = Weighting::Texture;
