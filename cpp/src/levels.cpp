@@ -132,9 +132,9 @@ FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi) {
     const float* t = &image.texels[(size_t(ty) * image.width + tx) * 4];
     pos.push_back(float(x)), pos.push_back(float(y));
     for (int c = 0; c < 4; ++c) lin.push_back(t[c]);
-    float s[3];
-    to_srgb8(t, s);
-    for (int c = 0; c < 3; ++c) srgb.push_back(s[c]);
+    // The same table as the estimate's values, so flat content estimates exactly 0.
+    const float a = t[3];
+    for (int c = 0; c < 3; ++c) srgb.push_back(srgb8_fast(std::clamp(a > 1e-6f ? t[c] / a : 0.0f, 0.0f, 1.0f)));
   }, kEstimateTexels, kEstimateTexels);
   const size_t n = pos.size() / 2;
   const double w = double(stride) * double(stride);
@@ -366,7 +366,9 @@ class Allocation {
         if (curves_[f].unknown) continue;
         int best = r_[f];
         double best_cost = INFINITY;
-        for (int r = 0; r <= curves_[f].hi; ++r) {
+        // One level up or down per sweep: the per-face choice is already near, and each
+        // candidate costs a walk over the neighbours' edges.
+        for (int r = std::max(0, r_[f] - 1); r <= std::min(curves_[f].hi, r_[f] + 1); ++r) {
           const double cost = local_cost(f, r, lambda);
           if (cost < best_cost) best_cost = cost, best = r;
         }
@@ -495,9 +497,11 @@ void choose_levels_with_progress(const Mesh& mesh, const Image* images, size_t i
   // r = 0): first without the sweeps (each face alone, the error still counted with its edges),
   // then with them inside the bracket that found, +-4 around it.
   std::vector<uint8_t> best;
+  double samples = 0;
+  const bool reachable = alloc.solve(std::exp2(-30.0), &samples, 0) <= budget;
   if (meets(40, Allocation::kSweeps)) {
     best = alloc.levels();
-  } else {
+  } else if (reachable) {
     double lo = -30, hi = 40;
     for (int it = 0; it < kBisections; ++it) {
       const double mid = 0.5 * (lo + hi);
@@ -510,24 +514,48 @@ void choose_levels_with_progress(const Mesh& mesh, const Image* images, size_t i
       else hi = mid;
     }
     if (best.empty() && meets(lo, Allocation::kSweeps)) best = alloc.levels();
-    if (best.empty()) {  // the target is out of reach under the caps: the lowest error that fits
-      double samples;
-      if (o.policy == Policy::Auto) {
-        double a = -30, b = 40;
-        for (int it = 0; it < kBisections; ++it) {
-          const double mid = 0.5 * (a + b);
-          alloc.solve(std::exp2(mid), &samples, 0);
-          (samples <= max_samples ? b : a) = mid;
-        }
-        for (double x = b;; x += 0.25) {  // the sweeps can add samples: back off until it fits
-          alloc.solve(std::exp2(x), &samples);
-          if (samples <= max_samples || x >= 40) break;
-        }
-      } else {
-        alloc.solve(std::exp2(-30.0), &samples);
+  }
+  if (best.empty()) {  // out of reach under the caps (or the sample budget): the lowest error that fits
+    if (o.policy == Policy::Auto) {
+      double lo = -30, hi = 40;
+      for (int it = 0; it < kBisections; ++it) {
+        const double mid = 0.5 * (lo + hi);
+        alloc.solve(std::exp2(mid), &samples, 0);
+        (samples <= max_samples ? hi : lo) = mid;
       }
+      // The sweeps move samples between neighbours: refine with them above the bracket found.
+      lo = hi, hi = std::min(40.0, hi + 4);
+      if (alloc.solve(std::exp2(lo), &samples), samples <= max_samples) {
+        best = alloc.levels();
+      } else {
+        for (int it = 0; it < kRefinements; ++it) {
+          const double mid = 0.5 * (lo + hi);
+          alloc.solve(std::exp2(mid), &samples);
+          if (samples <= max_samples) hi = mid, best = alloc.levels();
+          else lo = mid;
+        }
+        if (best.empty()) alloc.solve(std::exp2(hi), &samples), best = alloc.levels();
+      }
+    } else {
+      alloc.solve(std::exp2(-30.0), &samples);
       best = alloc.levels();
     }
+  }
+  // A triangle at r = 1 (a quad at r = 0) stores no samples of its own: all it holds are its
+  // edges, at most its neighbours' levels. Such a face at a level above all its edges is the same
+  // representation one level down, so it is reported there (flat content: r = 0 everywhere).
+  for (size_t f = 0; f < F; ++f) {
+    const uint32_t size = mesh.face_size(f);
+    if (best[f] == 0 || interior_count(size, level_segments(best[f])) > 0) continue;
+    int edges = 0;
+    for (uint32_t k = 0; k < size; ++k) {
+      const uint32_t e = mesh.face_edges[mesh.face_first[f] + k];
+      int level = best[f];
+      for (uint32_t sd = mesh.edge_side_first[e]; sd < mesh.edge_side_first[e + 1]; ++sd)
+        level = std::min<int>(level, best[mesh.edge_sides[sd] / 4]);
+      edges = std::max(edges, level);
+    }
+    if (edges < best[f]) best[f] = uint8_t(edges);
   }
   std::copy(best.begin(), best.end(), out);
 }

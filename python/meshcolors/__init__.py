@@ -30,9 +30,9 @@ Progress = Optional[Callable[[float], Optional[bool]]]
 
 @dataclass(frozen=True)
 class ErrorTarget:
-    """Resolution policy: per face, the smallest S_f = 2**r (r <= max_r, and no finer than the
-    source's texel density) whose reconstruction RMSE on the 8-bit sRGB scale is at most `rmse`.
-    Faces whose content is flat get S = 1. The same as resolution="rmse:<rmse>"."""
+    """Resolution policy: the fewest samples (per face S_f = 2**r, r <= max_r and no finer than
+    the source's texel density) whose estimated texture-space RMSE of the mesh, 8-bit sRGB scale,
+    is at most `rmse`. Faces whose content is flat get S = 1. The same as resolution="rmse:<rmse>"."""
     rmse: float = 2.0
 
     def __str__(self) -> str:
@@ -47,7 +47,7 @@ def sample(mesh: Mesh, images: Union[Image, Sequence[Image]], options: Optional[
         e.g. sample(mesh, [image], method="fit", resolution="rmse:1.5"). SampleOptions' fields
         and defaults are the C++ ones (help(meshcolors.SampleOptions)):
         method "area" (default) | "point" | "fit" | "average";
-        resolution an int r | "density" (default) | "rmse:X" (or ErrorTarget(rmse=X)).
+        resolution an int r | "auto" (default) | "density" | "rmse:X" (or ErrorTarget(rmse=X)).
     face_r: explicit per-internal-face levels (overrides the resolution policy).
     images: one Image or a list; face f reads images[mesh.face_image[f]].
     progress: called with the fraction done, from worker threads; return False to cancel

@@ -27,7 +27,7 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     defaults = SampleOptions()
     parser.add_argument("--method", default=defaults.method, choices=["point", "area", "fit"])
-    parser.add_argument("--resolution", default=str(defaults.resolution), help="an int r, 'density' or 'rmse:X'")
+    parser.add_argument("--resolution", default=str(defaults.resolution), help="an int r, 'auto', 'density' or 'rmse:X'")
     parser.add_argument("--threads", type=int, default=defaults.threads)
     args = parser.parse_args(argv)
     options = SampleOptions(method=args.method, resolution=args.resolution, threads=args.threads)

@@ -45,7 +45,7 @@ def test_every_default_is_the_cpp_one():
     checked = 0
     for name in mc.SampleOptions.fields:
         if name == "resolution":  # policy + fixed_r + target_rmse in C++
-            assert cpp_value(cpp["policy"]) == "density" and o.resolution == "density"
+            assert cpp_value(cpp["policy"]) == "auto" and o.resolution == "auto"
             continue
         assert getattr(o, name) == pytest.approx(cpp_value(cpp[name])), name
         checked += 1
@@ -92,14 +92,14 @@ def test_consumers_read_the_core_defaults(monkeypatch):
 
 
 @pytest.mark.parametrize("value,policy", [(4, 4), (np.int64(3), 3), (np.uint8(2), 2), ("5", 5), ("density", "density"),
-                                          ("rmse:2", "rmse:2.0"), ("rmse:0.5", "rmse:0.5"),
+                                          ("auto", "auto"), ("rmse:2", "rmse:2.0"), ("rmse:0.5", "rmse:0.5"),
                                           (mc.ErrorTarget(1.5), "rmse:1.5")])
 def test_one_spelling_of_the_resolution(value, policy):
     assert mc.SampleOptions(resolution=value).resolution == policy
     assert str(mc.ErrorTarget(1.5)) == "rmse:1.5"
 
 
-@pytest.mark.parametrize("value", ["error:2", "fixed", "rmse:", "rmse:x", 2.5, True, None, "11", 11, -1, [4]])
+@pytest.mark.parametrize("value", ["error:2", "fixed", "Auto", "rmse:", "rmse:x", 2.5, True, None, "11", 11, -1, [4]])
 def test_bad_resolutions_are_value_errors(value):
     with pytest.raises(ValueError):
         mc.SampleOptions(resolution=value)
@@ -109,6 +109,7 @@ def test_bad_resolutions_are_value_errors(value):
                                         ("threads", -1), ("fit_iterations", np.float64(3.0)),
                                         ("density_scale", "1"), ("density_scale", 0.0), ("density_scale", float("nan")),
                                         ("method", "Area"), ("method", 1), ("weighting", "screen"),
+                                        ("sample_budget", 0.0), ("sample_budget", float("inf")),
                                         ("max_bytes", 0), ("no_such_option", 1)])
 def test_bad_sample_options_are_value_errors(name, value):
     with pytest.raises(ValueError):
@@ -136,7 +137,7 @@ def test_options_are_values():
     o = mc.SampleOptions(method="fit")
     p = o.replace(max_r=4)
     assert o.max_r == mc.SampleOptions().max_r and p.max_r == 4 and p.method == "fit"
-    assert repr(o).startswith("SampleOptions(method='fit', resolution='density'")
+    assert repr(o).startswith("SampleOptions(method='fit', resolution='auto'")
     assert eval(repr(o), {"SampleOptions": mc.SampleOptions}) == o
     assert o.as_dict()["method"] == "fit" and set(o.as_dict()) == set(mc.SampleOptions.fields)
     t = mc.TextureOptions(max_level=None)

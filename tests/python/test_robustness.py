@@ -203,7 +203,11 @@ def test_error_target_on_a_face_tiling_its_texture_is_bounded():  # item 6
     elapsed = time.perf_counter() - t
     assert elapsed < 10, elapsed  # 24 s before the bounded estimate
     assert first[0] < 0.5, first  # 94 s before
-    assert colors.face_r.min() > 0  # noise is not flat
+    # Noise far finer than any lattice these faces get cannot reach RMSE 1: the policy says so
+    # (the lowest error under the caps), it does not take the faces for flat. (The per-face
+    # threshold of before raised r to the cap; the allocation keeps the fewest samples among
+    # equally bad levels, so face_r is no longer the thing to check.)
+    assert mc.texture_error(mesh, [image], colors).rmse > 10
 
 
 def test_ctrl_c_interrupts_a_long_call_without_a_callback():  # item 6
@@ -225,8 +229,11 @@ def test_error_target_never_takes_a_huge_face_for_flat():  # item 7
     # Each face's footprint: (256 * 64)^2 / 2 texel centres, past the exact-walk limits (2^18 for the estimate, 2^22 for texture_error).
     mesh = mc.Mesh(*grid(1, uv_scale=64.0))
     colors = mc.sample(mesh, image, method="point", resolution=mc.ErrorTarget(2.0), max_r=3)
-    assert list(colors.face_r) == [3, 3]  # noise: the cap, never r = 0
     err = mc.texture_error(mesh, [image], colors)
+    # Noise: RMSE 2 is out of reach, so the result is the lowest error under the cap (r = 3); it
+    # may take fewer samples where the estimate finds the levels equally bad, never a worse error.
+    cap = mc.texture_error(mesh, [image], mc.sample(mesh, image, method="point", face_r=[3, 3]))
+    assert err.rmse <= 1.05 * cap.rmse, (err.rmse, cap.rmse)
     assert err.faces_subsampled == 2 and err.faces_skipped == 0
     assert 10 < err.rmse < 200 and np.isfinite(err.psnr)  # measured, not 0 / inf
 

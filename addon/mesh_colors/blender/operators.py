@@ -80,7 +80,7 @@ class MESH_COLORS_OT_convert(bpy.types.Operator):
 
     method: EnumProperty(name="Method", items=[('SCENE', "Scene settings", ""), ('AREA', "Area", ""),
                                                ('POINT', "Point", ""), ('FIT', "Fit", "")], default='SCENE')
-    resolution: EnumProperty(name="Resolution", items=[('SCENE', "Scene settings", ""), ('DENSITY', "density", ""),
+    resolution: EnumProperty(name="Resolution", items=[('SCENE', "Scene settings", ""), ('AUTO', "auto", ""), ('DENSITY', "density", ""),
                                                        ('FIXED', "r (fixed)", ""), ('RMSE', "rmse:X (error target)", "")],
                              default='SCENE')
     fixed_r: IntProperty(name="r", default=-1, min=-1, max=10, description="-1: scene setting")

@@ -17,8 +17,9 @@ def _default(name, placeholder):
 
 
 def _resolution_default():
-    r = _default("resolution", "density")
-    return 'FIXED' if isinstance(r, int) else 'RMSE' if str(r).startswith("rmse:") else 'DENSITY'
+    r = _default("resolution", "auto")
+    return ('FIXED' if isinstance(r, int) else 'RMSE' if str(r).startswith("rmse:") else
+            'DENSITY' if r == "density" else 'AUTO')
 
 
 def _redraw(self, context):
@@ -34,12 +35,14 @@ class MeshColorsSettings(bpy.types.PropertyGroup):
         items=[('AREA', "area", "Point samples plus the hat-function average of what they miss"),
                ('POINT', "point", "One bilinear tap per sample"),
                ('FIT', "fit", "L2-optimal colors (conjugate gradients from area)")])
-    # The resolution is spelled as everywhere else: an int r, "density" or "rmse:X".
+    # The resolution is spelled as everywhere else: an int r, "density", "auto" or "rmse:X".
     resolution: EnumProperty(
         name="Resolution", default=_resolution_default(),
-        items=[('DENSITY', "density", "Per face, from the source texture's texel density"),
+        items=[('AUTO', "auto", "The fewest samples for the core's error target, at most its sample budget per "
+                                "covered source texel"),
+               ('DENSITY', "density", "Per face, from the source texture's texel density"),
                ('FIXED', "r (fixed)", "One resolution S = 2^r for every face"),
-               ('RMSE', "rmse:X (error target)", "Per face, the smallest resolution whose RMSE is at most X")])
+               ('RMSE', "rmse:X (error target)", "The fewest samples whose estimated texture-space RMSE is at most X")])
     fixed_r: IntProperty(name="r", default=_default("fixed_r", 0), min=0, max=10,
                          description="Segments per edge S = 2^r")
     rmse: FloatProperty(name="X (RMSE)", default=_default("target_rmse", 1.0), min=0.01, max=64.0,
@@ -71,13 +74,13 @@ class MeshColorsSettings(bpy.types.PropertyGroup):
     last_run: StringProperty(name="Last run", default="")
 
     def resolution_value(self, kind=None):
-        """The resolution in the core's spelling: r, "density" or "rmse:X"."""
+        """The resolution in the core's spelling: r, "density", "auto" or "rmse:X"."""
         kind = kind or self.resolution
         if kind == 'FIXED':
             return int(self.fixed_r)
         if kind == 'RMSE':
             return "rmse:%r" % float(self.rmse)
-        return "density"
+        return "auto" if kind == 'AUTO' else "density"
 
     def options(self):
         """The panel's choices as convert options (meshcolors.SampleOptions fields and the
