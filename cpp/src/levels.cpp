@@ -31,11 +31,14 @@ constexpr uint64_t kEstimateTexels = uint64_t(1) << 18;
 // Coarser edges measured per level of a face (FaceCurve::extra).
 constexpr int kEdgeLevels = 2;
 
-// See choose_levels_with_progress.
-constexpr double kCalibration = 1.0;
+// Measured squared error over estimated, on the area result: texture_error / target at targets
+// 1.25, 1.5, 2, 3, 5 came out 0.93, 1.07, 1.10, 1.14, 1.16 on spot and (1, 1.25, 1.5, 2, 3)
+// 1.00, 1.04, 1.19, 1.12, 1.12 on blub with 1.0 here (bench/allocation.py): the estimate is
+// about 7% optimistic in RMSE, 1.15 in squared error. Fitted on the two models the bench reports.
+constexpr double kCalibration = 1.15;
 
 // Texels per lattice cell the estimate reads at most on coarse levels (face_curve).
-constexpr size_t kTexelsPerCell = 16;
+constexpr size_t kTexelsPerCell = 8;
 
 // Bisection steps on log2 lambda: 18 over [-30, 40] without the sweeps, then 8 over +-4 with them
 // (a final step of 8 / 2^8 = 0.03 in log2, a 2% step in price).
@@ -197,7 +200,7 @@ FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi) {
     const uint64_t slots = slot_count(size, S);
     // Coarse levels read every step-th texel (raster order, so a regular subsample) to keep about
     // kTexelsPerCell per lattice cell: averages over a cell need no more, and the cost per level
-    // stays near min(texels, 16 x cells) instead of texels x levels.
+    // stays near min(texels, 8 x cells) instead of texels x levels.
     const size_t step = std::max<size_t>(1, n / (kTexelsPerCell * size_t(S) * S));
     const double wr = w * double(step);
     val.assign(4 * slots, 0.0f);

@@ -81,7 +81,9 @@ def test_pipeline_and_shader_twin_match_core_sampler():
     res = pipeline.convert(md, [_spot_rgb()], pipeline.default_settings(measure_error=False))
     assert res.uv.shape == (len(md.corner_vertices), 2) and res.u_s.shape == res.uv.shape
     assert res.u_d.shape == (len(md.face_sizes), 2) and res.face_r.shape == (len(md.face_sizes),)
-    assert res.figures["mct_paired_fraction"] > 0.9 and res.atlas is not None
+    # Pairing needs equal r on both triangles; the default 'auto' (issue 13) sets r by content, so
+    # fewer neighbours match than under density (> 0.9): 0.893 measured on spot.
+    assert res.figures["mct_paired_fraction"] > 0.85 and res.atlas is not None
     assert "error_psnr" not in res.figures
     mct = res.texture
     # queries: random interior points of random faces, at random levels of detail

@@ -96,6 +96,38 @@ def test_resolution_policies():
         mc.sample(mesh, [image], method="bogus", resolution=2)
 
 
+def _smooth_image(n=128):
+    """Soft blobs and gradients: content an error target can trade against samples."""
+    y, x = np.mgrid[0:n, 0:n] / n
+    img = np.stack([0.5 + 0.4 * np.sin(6 * x + 2 * y), 0.5 + 0.4 * np.cos(9 * y), 0.3 + 0.5 * x * y], -1)
+    return mc.Image((255 * img).astype(np.uint8), "srgb")
+
+
+def test_auto_stays_within_its_sample_budget():
+    mesh = mc.Mesh(*grid(4))
+    noise = mc.Image(noise_image(128, 128), "srgb")
+    for budget in (0.1, 0.5):
+        colors = mc.sample(mesh, [noise], resolution="auto", sample_budget=budget)
+        texels = mc.texture_error(mesh, [noise], colors).texels
+        assert colors.sample_count <= budget * texels, (budget, colors.sample_count, texels)
+    # The budget is a cap, not a quota: flat content stays at vertex colors.
+    flat = mc.Image(np.full((128, 128, 3), 200, np.uint8))
+    assert set(mc.sample(mesh, [flat], resolution="auto").face_r) == {0}
+
+
+def test_error_target_lands_near_its_target():
+    """The estimate (no trial sampling) against the measured RMSE of the area result."""
+    mesh = mc.Mesh(*grid(8))
+    image = _smooth_image()
+    for target in (1.0, 2.0, 4.0):
+        colors = mc.sample(mesh, [image], method="area", resolution=f"rmse:{target}")
+        got = mc.texture_error(mesh, [image], colors).rmse
+        assert 0.7 * target <= got <= 1.25 * target, (target, got)
+    coarse = mc.sample(mesh, [image], resolution="rmse:4").sample_count
+    fine = mc.sample(mesh, [image], resolution="rmse:1").sample_count
+    assert fine > coarse  # a lower target buys more samples
+
+
 def test_several_images_and_wrap_modes():
     positions, sizes, corners, uvs = grid(2)
     face_image = np.array([0, 1] * 4, np.int32)
