@@ -1,11 +1,15 @@
-// Resolution policies (SPEC 4): fixed, density (from the source texel density of each face) and
-// error target (per face, the smallest S_f whose reconstruction error is under a threshold, so
-// faces whose content is flat get S = 1).
+// Resolution policies (SPEC 4): fixed, density (from the source texel density of each face),
+// error target ("rmse:X": the fewest samples whose estimated texture-space RMSE of the mesh is at
+// most X) and auto (the error target under a budget of samples per covered source texel; the
+// default: issue 13 measured density at 4.3-5.1 samples per texel, auto at 0.95 with RMSE within
+// 3% of density's on spot and blub, bench/allocation.py).
+//
+// The error target estimates each face at every r from one read of its texels (face_curve: the
+// area sampler imitated on them, coarser shared edges and seams included) instead of sampling the
+// face at every r, and allocates levels mesh-wide (Allocation: Lagrangian price per sample,
+// Shoham & Gersho 1988; coordinate descent over neighbours, Besag 1986).
 #include <algorithm>
-#include <chrono>
 #include <cmath>
-#include <cstdio>
-#include <cstdlib>
 #include <string>
 
 #include "error_measure.h"
@@ -38,7 +42,7 @@ constexpr int kEdgeLevels = 2;
 constexpr double kCalibration = 1.15;
 
 // Texels per lattice cell the estimate reads at most on coarse levels (face_curve).
-constexpr size_t kTexelsPerCell = 8;
+constexpr size_t kTexelsPerCell = 16;
 
 // Bisection steps on log2 lambda: 18 over [-30, 40] without the sweeps, then 8 over +-4 with them
 // (a final step of 8 / 2^8 = 0.03 in log2, a 2% step in price).
@@ -200,7 +204,7 @@ FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi) {
     const uint64_t slots = slot_count(size, S);
     // Coarse levels read every step-th texel (raster order, so a regular subsample) to keep about
     // kTexelsPerCell per lattice cell: averages over a cell need no more, and the cost per level
-    // stays near min(texels, 8 x cells) instead of texels x levels.
+    // stays near min(texels, 16 x cells) instead of texels x levels.
     const size_t step = std::max<size_t>(1, n / (kTexelsPerCell * size_t(S) * S));
     const double wr = w * double(step);
     val.assign(4 * slots, 0.0f);
@@ -339,10 +343,8 @@ class Allocation {
  public:
   static constexpr int kSweeps = 2;
   Allocation(const Mesh& mesh, const std::vector<FaceCurve>& curves) : mesh_(mesh), curves_(curves) {
-    const size_t F = mesh.face_count();
-    r_.assign(F, 0);
+    r_.assign(mesh.face_count(), 0);
     for (const FaceCurve& c : curves) texels_ += c.texels;
-    (void)F;
   }
   double texels() const { return texels_; }
   const std::vector<uint8_t>& levels() const { return r_; }
@@ -470,7 +472,6 @@ void choose_levels_with_progress(const Mesh& mesh, const Image* images, size_t i
     for (size_t f = 0; f < F; ++f) out[f] = uint8_t(density_level(mesh, f, images[mesh.face_image[f]], o));
     return;
   }
-  const auto t_start = std::chrono::steady_clock::now();
   progress.phase(0, 1);
   progress.report(0, 1);  // a first call (and a chance to cancel) before any face is measured
   progress.check();
@@ -483,7 +484,6 @@ void choose_levels_with_progress(const Mesh& mesh, const Image* images, size_t i
     }
   }, &progress);
   progress.check();
-  const auto t_curves = std::chrono::steady_clock::now();
   Allocation alloc(mesh, curves);
   // The estimate's squared error against texture_error's on the area result, measured on spot
   // and blub (bench/allocation.py prints both): kCalibration x estimate = measured.
@@ -518,8 +518,14 @@ void choose_levels_with_progress(const Mesh& mesh, const Image* images, size_t i
     }
     if (best.empty() && meets(lo, Allocation::kSweeps)) best = alloc.levels();
   }
-  if (best.empty()) {  // out of reach under the caps (or the sample budget): the lowest error that fits
-    if (o.policy == Policy::Auto) {
+  if (best.empty()) {
+    // Out of reach under the caps: every face at the highest level its estimate covers (the
+    // lowest error the estimate knows; choosing among levels it finds about equal would follow
+    // its noise: on spot that cost RMSE 1.19 against 1.09 at the same samples), or, where that
+    // passes Auto's sample budget, the cheapest price that fits it.
+    best.resize(F);
+    for (size_t f = 0; f < F; ++f) best[f] = uint8_t(curves[f].hi);
+    if (double(count_samples(mesh, best.data())) > max_samples) {
       double lo = -30, hi = 40;
       for (int it = 0; it < kBisections; ++it) {
         const double mid = 0.5 * (lo + hi);
@@ -528,7 +534,8 @@ void choose_levels_with_progress(const Mesh& mesh, const Image* images, size_t i
       }
       // The sweeps move samples between neighbours: refine with them above the bracket found.
       lo = hi, hi = std::min(40.0, hi + 4);
-      if (alloc.solve(std::exp2(lo), &samples), samples <= max_samples) {
+      alloc.solve(std::exp2(lo), &samples);
+      if (samples <= max_samples) {
         best = alloc.levels();
       } else {
         for (int it = 0; it < kRefinements; ++it) {
@@ -537,11 +544,8 @@ void choose_levels_with_progress(const Mesh& mesh, const Image* images, size_t i
           if (samples <= max_samples) hi = mid, best = alloc.levels();
           else lo = mid;
         }
-        if (best.empty()) alloc.solve(std::exp2(hi), &samples), best = alloc.levels();
+        if (double(count_samples(mesh, best.data())) > max_samples) alloc.solve(std::exp2(hi), &samples), best = alloc.levels();
       }
-    } else {
-      alloc.solve(std::exp2(-30.0), &samples);
-      best = alloc.levels();
     }
   }
   // A triangle at r = 1 (a quad at r = 0) stores no samples of its own: all it holds are its
