@@ -5,7 +5,8 @@
 
 INPUT: .obj (+.mtl), .gltf/.glb, .fbx, .ply or .blend. Every mesh whose material has an image on
 Principled Base Color is converted; an .obj without .mtl gets --texture (or the one image beside
-it). Writes OUTDIR/<name>.blend, OUTDIR/mct/ (texture files), OUTDIR/renders/ (Cycles, original
+it). Writes OUTDIR/<name>.blend (its images half float; --float32 for 32-bit), OUTDIR/mct/
+(texture files: --export, default base.png and atlas.png), OUTDIR/renders/ (Cycles, original
 and converted from the same cameras), OUTDIR/<name>_figures.json. Exit status 0 when at least one
 object was converted, 2 when none, 1 on an error.
 """
@@ -40,6 +41,12 @@ def _args():
                     help="skip objects with n-gons instead of triangulating them (quads stay quads either way)")
     ap.add_argument("--evaluated", action="store_true",
                     help="convert the evaluated mesh: apply the modifier stack (Subdivision, Mirror, Array, ...) first")
+    ap.add_argument("--float32", action="store_true",
+                    help="store the images in the .blend as 32-bit float (default: half float, half the size)")
+    ap.add_argument("--export", default="base,atlas",
+                    help="texture files to write, comma-separated from base (base.png), atlas (atlas.png), "
+                    "exr (chain.exr, half, MIP levels), tif (chain.tif, float, one subimage per level), or all; "
+                    "default base,atlas; none: no files")
     ap.add_argument("--texture", help="image for meshes that have UVs but no textured material (.obj without .mtl)")
     ap.add_argument("--size", type=int, default=160, help="render size in pixels")
     ap.add_argument("--samples", type=int, default=16, help="Cycles samples per pixel")
@@ -48,6 +55,16 @@ def _args():
     a = ap.parse_args(argv)
     if len(a.paths) > 2:
         ap.error("expected [INPUT] OUTDIR")
+    names = {"base": "base.png", "atlas": "atlas.png", "exr": "chain.exr", "tif": "chain.tif"}
+    asked = [w.strip() for w in a.export.split(",") if w.strip()]
+    if asked == ["all"]:
+        asked = list(names)
+    elif asked == ["none"]:
+        asked = []
+    bad = [w for w in asked if w not in names]
+    if bad:
+        ap.error("--export: unknown file %r (base, atlas, exr, tif, all or none)" % bad[0])
+    a.export_files = [names[w] for w in names if w in asked]
     if len(a.paths) == 2:
         a.input, a.outdir = a.paths
     elif len(a.paths) == 1 and os.path.isfile(a.paths[0]):
@@ -179,10 +196,12 @@ def main():
     opts = {k: v for k, v in given.items() if v is not None}
     opts["triangulate_ngons"] = not a.no_triangulate
     opts["evaluated_mesh"] = bool(a.evaluated)
+    opts["half_float"] = not a.float32
     summary = {"input": a.input or "built-in demo", "outdir": os.path.abspath(a.outdir),
                "blender": bpy.app.version_string, "import_seconds": import_seconds, "options": opts,
                "objects": {}, "skipped": [], "renders": None}
     converted = []
+    t = time.perf_counter()
     for o in objs:
         try:
             f = mesh_colors.convert_object(o, force=True, **opts)
@@ -198,12 +217,14 @@ def main():
             print("skipped %s" % f["message"])
         for w in f.get("warnings", []):
             print("warning: " + w)
+    summary["convert_seconds"] = time.perf_counter() - t
     files = []
     if converted:
         mct_dir = os.path.join(a.outdir, "mct")
         t = time.perf_counter()
-        for o in converted:
-            files += export.export_object(o, mct_dir)
+        if a.export_files:
+            for o in converted:
+                files += export.export_object(o, mct_dir, files=a.export_files)
         summary["export_seconds"] = time.perf_counter() - t
         if not a.no_render:
             t = time.perf_counter()

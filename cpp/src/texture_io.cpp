@@ -1,6 +1,6 @@
 // Mesh color texture files (C. Yuksel, "Mesh Color Textures", HPG 2017) with OpenImageIO:
-// 8-bit sRGB PNG of the base or atlas image, half EXR with the chain as real MIP levels, float
-// TIFF with one subimage per level; and reading any of them back.
+// 8-bit sRGB PNG of the base or atlas image (own zlib encoder, png_encode.h), half EXR with the
+// chain as real MIP levels, float TIFF with one subimage per level; and reading any of them back.
 // Built with MESHCOLORS_OIIO=OFF (the Blender build) the writers are the small ones at the end of
 // this file and reading files throws IOError.
 #ifndef MESHCOLORS_HAVE_OIIO
@@ -22,6 +22,7 @@
 #include <memory>
 #include <string>
 
+#include "png_encode.h"
 #include "srgb.h"
 #include "texture_internal.h"
 
@@ -245,16 +246,15 @@ std::vector<TextureImage> texture_images_u8(const MeshColorTexture& t, TextureCo
 }
 
 #if MESHCOLORS_HAVE_OIIO
+// Own encoder (zlib, parallel bands), not OpenImageIO's (libpng, adaptive filters, level 6): 8%
+// smaller and several times faster on a noisy scan, where libpng's took most of a 110 s export
+// (issue 13; png_encode.h).
 void write_texture_png(const std::string& path, const MeshColorTexture& t, TextureContainer container) {
   if (container == TextureContainer::Chain) container = TextureContainer::Base;
   int W, H;
   const std::vector<uint8_t> px = texture_u8(t, container, 0, &W, &H);
-  Encoder enc(path);
-  OIIO::ImageSpec spec(W, H, 4, OIIO::TypeDesc::UINT8);
-  spec.attribute("oiio:ColorSpace", "sRGB");
-  spec.attribute("oiio:UnassociatedAlpha", 1);  // the bytes are straight alpha already
-  if (!enc.out->open(enc.target(), spec) || !enc.out->write_image(OIIO::TypeDesc::UINT8, px.data())) enc.fail();
-  enc.finish();
+  const std::vector<unsigned char> bytes = encode_png_rgba8(px.data(), W, H, 0);
+  write_file(path, bytes.data(), bytes.size());
 }
 
 // The time stamp written into EXR (capDate) and TIFF (DateTime) files. OIIO writes the clock's

@@ -318,13 +318,19 @@ class MCT:
                                            bool(u8), int(threads)))
 
     # -- files -------------------------------------------------------------------------------
-    def write(self, path: Union[str, os.PathLike], container: Optional[str] = None) -> List[str]:
+    # The files a directory can receive, in the order they are written.
+    FILES = ("base.png", "atlas.png", "chain.exr", "chain.tif")
+
+    def write(self, path: Union[str, os.PathLike], container: Optional[str] = None,
+              files: Optional[Sequence[str]] = None) -> List[str]:
         """Writes image files (OpenImageIO) and returns their paths.
 
         A path ending in .png writes 8-bit sRGB of the base image (container='atlas': the atlas);
         .exr: half, linear, the chain as real MIP levels (padded down to 1x1 for OpenEXR);
         .tif/.tiff: float, linear, one subimage per level. Any other path is a directory (made if
-        needed) that receives base.png, atlas.png, chain.exr and chain.tif. Raises OSError."""
+        needed) that receives `files`, names from MCT.FILES (default all of them: base.png,
+        atlas.png, chain.exr, chain.tif), in that order. Raises OSError; ValueError for an
+        unknown file name."""
         p = os.fspath(path)
         ext = os.path.splitext(p)[1].lower()
         if ext == ".png":
@@ -338,12 +344,23 @@ class MCT:
             return [p]
         if ext:
             raise ValueError(f"unknown texture file type {ext!r} (use .png, .exr, .tif or a directory)")
+        names = self.FILES if files is None else [str(f) for f in files]
+        unknown = [f for f in names if f not in self.FILES]
+        if unknown:
+            raise ValueError(f"unknown texture file {unknown[0]!r} (known: {', '.join(self.FILES)})")
         os.makedirs(p, exist_ok=True)
-        out = [os.path.join(p, n) for n in ("base.png", "atlas.png", "chain.exr", "chain.tif")]
-        self._core.write_png(out[0], "base")
-        self._core.write_png(out[1], "atlas")
-        self._core.write_exr(out[2])
-        self._core.write_tiff(out[3])
+        out = []
+        for name in (f for f in self.FILES if f in names):
+            q = os.path.join(p, name)
+            if name == "base.png":
+                self._core.write_png(q, "base")
+            elif name == "atlas.png":
+                self._core.write_png(q, "atlas")
+            elif name == "chain.exr":
+                self._core.write_exr(q)
+            else:
+                self._core.write_tiff(q)
+            out.append(q)
         return out
 
     def __repr__(self) -> str:

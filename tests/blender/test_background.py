@@ -64,9 +64,12 @@ def test_stores_result_on_object(model, request):
     node = res["converted_node"]
     assert node["interpolation"] == "Linear" and node["uv_map"] == "MeshColors"
     assert node["packed"] and node["is_float"] and node["colorspace"] in ("Linear", "Linear Rec.709")
-    # the texels Blender holds are the core's level 0 exactly (float EXR, no 8-bit rounding)
+    # the texels Blender holds are the core's level 0 (no 8-bit rounding): rounded to half float by
+    # default (issue 13), against level 0 packed again from the stored half samples (extra texels
+    # c1 + c2 - c0 of rounded samples: one half ulp below 2); exactly with 32-bit float
+    assert res["stored_half"]
     if res["texel_roundtrip_max"] is not None:
-        assert res["texel_roundtrip_max"] == 0.0
+        assert res["texel_roundtrip_max"] <= 2.0 ** -10
     assert res["slot_material"] != res["mesh_material"] == "source"
 
 
@@ -108,9 +111,9 @@ def test_export_writes_mct_files(model, request):
     assert res["export_op"] == ["FINISHED"]
     files = res["export_files"]
     name = "spot_triangulated"
-    for f in ("base.png", "atlas.png", "chain.exr", "chain.tif"):   # the core's writer
-        assert "%s/%s" % (name, f) in files, files
-    assert name + "_mct.json" in files, files
+    # the default files (issue 13: level 0 and the atlas, not every container; the others on
+    # request: test_export_from_reloaded_blend)
+    assert sorted(files) == sorted(["%s/base.png" % name, "%s/atlas.png" % name, name + "_mct.json"]), files
 
 
 @pytest.fixture(scope="module")
@@ -125,10 +128,14 @@ def seams(tmp_path_factory):
 def test_cycles_render_has_no_seams_in_float(seams):
     """Cycles, one sample at each pixel centre, diffuse-color pass of the converted material, against
     the MCT reference sampler at the same surface points: the float image renders what the CPU
-    reference computes, at face edges as inside faces (no seam, to float rounding)."""
+    reference computes, at face edges as inside faces (no seam, to float rounding), in 32-bit
+    float as in half float."""
     assert seams["near_edge_pixels"] > 1000
-    f = seams["render_vs_mesh_colors"]["float"]
-    assert f["max_near_edge"] < 1e-3 and f["max_interior"] < 1e-3, f
+    # 32-bit, half (issue 13: the default where the seam stays <= 1e-3) and what the add-on stored
+    assert seams["stored_half"]  # the default
+    for kind in ("float32", "half", "stored"):
+        f = seams["render_vs_mesh_colors"][kind]
+        assert f["max_near_edge"] < 1e-3 and f["max_interior"] < 1e-3, (kind, f)
 
 
 def test_cycles_filters_8bit_in_srgb_space(seams):
@@ -136,7 +143,7 @@ def test_cycles_filters_8bit_in_srgb_space(seams):
     linear-light reference wherever there is contrast, because Cycles interpolates 8-bit images in
     sRGB space (so neither the filtering nor the extra texels c3 = c1 + c2 - c0 are linear in
     light). Measured here; not a requirement on Blender."""
-    u8, f = seams["render_vs_mesh_colors"]["u8_srgb"], seams["render_vs_mesh_colors"]["float"]
+    u8, f = seams["render_vs_mesh_colors"]["u8_srgb"], seams["render_vs_mesh_colors"]["float32"]
     assert u8["max_near_edge"] > 10 * f["max_near_edge"]
 
 

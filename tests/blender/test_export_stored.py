@@ -31,3 +31,13 @@ def test_exported_8bit_png_has_no_seam(exported):
 
 def test_export_refuses_a_changed_mesh(exported):
     assert "changed since it was converted" in exported["edited_error"]
+
+
+def test_half_float_default_and_32bit_option(exported):
+    """Issue 13: the images in the .blend are half float by default (smaller), 32-bit on request
+    (level 0 then exactly as packed from the stored samples); both export the default files."""
+    assert exported["stored_half"] and exported["float32_status"] == "done"
+    assert not exported["float32_stored_half"]
+    assert exported["packed_float32"] > 1.5 * exported["packed_half"], exported
+    assert exported["float32_level0_max_difference"] == 0.0
+    assert set(exported["float32_export"]) == {"base.png", "atlas.png"}

@@ -117,6 +117,7 @@ def test_convert_spot_operator_render_save_reload_restore_export(scene, addon, o
     # re-packs with the 8-bit adjustment). Blender reads what they wrote: chain.exr (half) and
     # chain.tif (float) hold the same level 0, base.png is RGBA 8-bit.
     live = os.path.join(outdir, "export_live")
+    bpy.context.scene.mesh_colors.export_files = {"base.png", "atlas.png", "chain.exr", "chain.tif"}  # all
     assert bpy.ops.mesh_colors.export(directory=live) == {'FINISHED'}
     files = sorted(os.path.relpath(os.path.join(d, f), live) for d, _, fs in os.walk(live) for f in fs)
     print("exported in session:", files)
@@ -150,6 +151,7 @@ def test_convert_spot_operator_render_save_reload_restore_export(scene, addon, o
 
     # Export from what the reloaded .blend stores: the same bytes as in the session.
     export_dir = os.path.join(outdir, "export")
+    bpy.context.scene.mesh_colors.export_files = {"base.png", "atlas.png", "chain.exr", "chain.tif"}  # all
     assert bpy.ops.mesh_colors.export(directory=export_dir) == {'FINISHED'}
     files = sorted(os.listdir(export_dir))
     print("exported after reload:", files)

@@ -393,3 +393,34 @@ def test_full_mip_chain_on_the_models(name, policy):
             assert mct.seam_error(lvl, container, u8=True, points_per_segment=2) <= 1 / 255, (container, lvl)
     if policy == "density":
         assert mct.stats.texel_efficiency_atlas >= 0.70, mct.stats.texel_efficiency_atlas
+
+
+def test_write_only_the_files_asked_for(tmp_path):
+    """Issue 13: a directory gets the files named (in MCT.FILES order), not every container."""
+    mesh = grid(4, "mixed")
+    mct = mc.pack(mesh, random_colors(mesh, 3, seed=10))
+    paths = mct.write(tmp_path / "two", files=["atlas.png", "base.png"])
+    assert [os.path.basename(p) for p in paths] == ["base.png", "atlas.png"]
+    assert sorted(os.listdir(tmp_path / "two")) == ["atlas.png", "base.png"]
+    assert [os.path.basename(p) for p in mct.write(tmp_path / "exr", files=["chain.exr"])] == ["chain.exr"]
+    with pytest.raises(ValueError, match="unknown texture file"):
+        mct.write(tmp_path / "bad", files=["chain.jpg"])
+
+
+def test_png_of_many_bands_reads_back_exactly(tmp_path):
+    """The PNG encoder deflates bands of about 1 MiB of rows separately and joins them: a texture of
+    several bands (and a width that is no power of two) decodes to its 8-bit texels exactly."""
+    mesh = grid(32, "mixed")
+    mct = mc.pack(mesh, random_colors(mesh, 5, seed=3))
+    u8 = mct.u8("base")
+    assert u8.nbytes > 3 << 20, u8.shape  # several bands
+    path = mct.write(tmp_path / "base.png")[0]
+    import OpenImageIO as oiio
+    inp = oiio.ImageInput.open(path)
+    try:
+        back = inp.read_image(oiio.UINT8)
+    finally:
+        inp.close()
+    np.testing.assert_array_equal(back, u8)
+    again = mct.write(tmp_path / "again.png")[0]
+    assert open(path, "rb").read() == open(again, "rb").read()

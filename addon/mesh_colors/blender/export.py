@@ -8,9 +8,10 @@ samples), so export right after a conversion, after renaming the object, after s
 reloading the .blend, or in another Blender session writes the same bytes.
 
 Into <folder>/<object>/, by the core's writers (OpenImageIO's, or in the build for Blender its
-own small ones): base.png and atlas.png (8-bit sRGB), chain.exr (half, real mip levels) and
-chain.tif (float, one subimage per level). Always <object>_mct.json (figures, atlas offsets,
-level sizes, files).
+own small ones), the files asked for (FILES; default DEFAULT_FILES, the level-0 image and the
+atlas): base.png and atlas.png (8-bit sRGB), chain.exr (half, real mip levels) and chain.tif
+(float, one subimage per level). Always <object>_mct.json (figures, atlas offsets, level sizes,
+files).
 """
 import json
 import os
@@ -48,12 +49,23 @@ def stored_texture(obj, for_files=True):
     return pipeline.repack(md, face_r, samples, options.replace(adjust_8bit=True) if for_files else options)
 
 
-def export_object(obj, folder):
-    """Writes the files of one converted object; returns their paths. Raises ValueError (not
-    converted, or changed since) and OSError (cannot write)."""
+# What export can write, and what it writes unless asked: every container on a 4096^2 scan was
+# 810 MB and most of the 110 s export (issue 13); the level-0 image and the atlas are what a
+# renderer and the preview use.
+FILES = ("base.png", "atlas.png", "chain.exr", "chain.tif")
+DEFAULT_FILES = ("base.png", "atlas.png")
+
+
+def export_object(obj, folder, files=DEFAULT_FILES):
+    """Writes the files of one converted object (names from FILES); returns their paths. Raises
+    ValueError (not converted, or changed since; an unknown file name) and OSError (cannot
+    write)."""
+    unknown = [f for f in files if f not in FILES]
+    if unknown or not files:
+        raise ValueError("unknown export file %r (known: %s)" % (unknown[0] if unknown else "", ", ".join(FILES)))
     mct = stored_texture(obj)
     base = bpy.path.clean_name(obj.name)
-    files = list(mct.write(os.path.join(folder, base)))
+    files = list(mct.write(os.path.join(folder, base), files=list(files)))
     info = obj[store.PROP]
     meta = {"object": obj.name, "figures": json.loads(info.get("figures", "{}")),
             "atlas_offsets": [[int(x) for x in o] for o in mct.atlas_offsets],

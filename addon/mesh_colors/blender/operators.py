@@ -238,7 +238,8 @@ class MESH_COLORS_OT_export(bpy.types.Operator):
             self.report({'WARNING'}, "No converted object selected")
             return {'CANCELLED'}
         try:
-            files = [f for o in objs for f in export.export_object(o, folder)]
+            which = [f for f in export.FILES if f in context.scene.mesh_colors.export_files]
+            files = [f for o in objs for f in export.export_object(o, folder, files=which)]
         except (OSError, ValueError, CoreUnavailable) as exc:
             self.report({'ERROR'}, "Export failed: %s" % exc)
             return {'CANCELLED'}

@@ -77,6 +77,7 @@ class MESH_COLORS_PT_panel(bpy.types.Panel):
 
         box = layout.box()
         box.prop(s, "export_dir")
+        box.prop(s, "export_files")
         box.operator("mesh_colors.export", icon='EXPORT').directory = s.export_dir
 
         obj = context.active_object

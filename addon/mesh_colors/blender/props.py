@@ -48,8 +48,9 @@ class MeshColorsSettings(bpy.types.PropertyGroup):
     threads: IntProperty(name="Threads", default=_default("threads", 0), min=0, max=256, description="0: all cores")
     measure_error: BoolProperty(name="Measure error", default=True,
                                 description="Compute the texture-space error (RMSE/PSNR) after sampling")
-    half_float: BoolProperty(name="Half float", default=False,
-                             description="Store the texture as half float (smaller; extra texels rounded)")
+    half_float: BoolProperty(name="Half float", default=True,
+                             description="Store the images in the .blend as half float (level 0, atlas, "
+                             "samples: half the bytes, render within 1e-3 of 32-bit); off: 32-bit float")
     triangulate_ngons: BoolProperty(name="Triangulate n-gons", default=True,
                                     description="Triangulate faces with more than 4 sides in the converted "
                                     "object's mesh (quads stay quads; same undo step); off: skip such objects")
@@ -68,6 +69,13 @@ class MeshColorsSettings(bpy.types.PropertyGroup):
                ('SEAMS', "Edge seams", "Debug: face edges over the bilinear result")])
     lod_bias: FloatProperty(name="LOD bias", default=0.0, min=-4, max=8, update=_redraw)
     export_dir: StringProperty(name="Folder", subtype='DIR_PATH', default="//mesh_colors")
+    # export.FILES; the default is export.DEFAULT_FILES (level 0 and the atlas)
+    export_files: EnumProperty(
+        name="Files", options={'ENUM_FLAG'}, default={'base.png', 'atlas.png'},
+        items=[('base.png', "base.png", "Level 0, 8-bit sRGB (what a renderer samples)"),
+               ('atlas.png', "atlas.png", "All levels in one image, 8-bit sRGB (trilinear filtering)"),
+               ('chain.exr', "chain.exr", "Half-float EXR, the levels as real MIP levels"),
+               ('chain.tif', "chain.tif", "32-bit float TIFF, one subimage per level (large)")])
     last_run: StringProperty(name="Last run", default="")
 
     def resolution_value(self, kind=None):

@@ -1,10 +1,12 @@
 """Writing a conversion result into the blend data (main thread only).
 
 What a converted object gets:
-- image "MC <object>" (level-0 MCT, float EXR packed into the .blend, linear, premultiplied),
+- image "MC <object>" (level-0 MCT, EXR packed into the .blend, linear, premultiplied),
   "MC <object> atlas" (the mip atlas, for the viewport preview) and "MC <object> samples" (the
-  sampled mesh colors themselves, float32 RGBA, one sample per texel in storage order, packed:
-  what export packs again, so files do not depend on anything kept in memory);
+  sampled mesh colors themselves, RGBA, one sample per texel in storage order, packed: what export
+  packs again, so files do not depend on anything kept in memory). All three half float by
+  default (Settings.half_float; 32-bit float without it), ZIP-compressed EXR (lossless): see
+  HALF_NOTE below;
 - UV map "MeshColors" (level-0 UVs), corner attribute "mc_u_s" (a 3D vector (u_s, 0): a 2D
   corner attribute would be a UV map), face attributes "mc_u_d", "mc_r" and "mc_block_r" (4D
   coordinates, per-face resolution of the colors, and of the block: position in level l is
@@ -35,6 +37,12 @@ def linear_colorspace_name():
         if name in items:
             return name
     return None
+
+
+# HALF_NOTE (issue 13, measured): half level 0 renders in Cycles within 1e-3 of the float
+# reference at face edges (tests/blender/test_background.py, bg_render_seams.py); half samples
+# change 0.06% of the 8-bit export's bytes by 1-2 codes (rounding flips; the seam is unchanged)
+# and chain.exr by at most one half ulp (bench/output_size.py prints the sizes).
 
 
 def float_image(name, array, half=False, data=False):
@@ -75,18 +83,19 @@ def image_pixels(img):
 SAMPLES_WIDTH = 4096  # texels per row of the samples image
 
 
-def samples_image(name, samples):
-    """The (N, 4) float32 samples as a data image: row-major from the top-left, zero padded."""
+def samples_image(name, samples, half=False):
+    """The (N, 4) float32 samples as a data image: row-major from the top-left, zero padded;
+    half: rounded to half float (what export then reads back, in this session as after a reload)."""
     n = len(samples)
     w = max(1, min(SAMPLES_WIDTH, n))
     h = max(1, -(-n // w))
     a = np.zeros((h * w, 4), np.float32)
     a[:n] = samples
-    return float_image(name, a.reshape(h, w, 4), data=True)
+    return float_image(name, a.reshape(h, w, 4), half=half, data=True)
 
 
 def read_samples(img, count):
-    """The samples stored by samples_image()."""
+    """The samples stored by samples_image() (as the image holds them: half-rounded if half)."""
     px = image_pixels(img)
     if px.shape[2] != 4 or px.shape[0] * px.shape[1] < count:
         raise ValueError("image %r does not hold %d mesh color samples" % (img.name, count))
@@ -145,10 +154,11 @@ def store(obj, ex, result, digest, settings):
     me = obj.data
     prev = obj.get(PROP)
     prev_mats = json.loads(prev.get("converted", "[]")) if prev is not None else []
-    img = float_image("MC %s" % obj.name, result.level0, half=settings.half_float)
-    atlas = float_image("MC %s atlas" % obj.name, result.atlas)
+    half = settings.half_float
+    img = float_image("MC %s" % obj.name, result.level0, half=half)
+    atlas = float_image("MC %s atlas" % obj.name, result.atlas, half=half)
     atlas.use_fake_user = True
-    samples = samples_image("MC %s samples" % obj.name, result.samples)
+    samples = samples_image("MC %s samples" % obj.name, result.samples, half=half)
     samples.use_fake_user = True
     store_uv(me, result.uv)
     us3 = np.zeros((len(result.u_s), 3), np.float32)
@@ -184,6 +194,7 @@ def store(obj, ex, result, digest, settings):
         "atlas": atlas.name,
         "samples": samples.name,
         "sample_count": int(len(result.samples)),
+        "half_float": bool(half),
         "texture_options": json.dumps(settings.texture.as_dict()),
         "atlas_offsets": json.dumps(result.atlas_offsets),
         "level_sizes": json.dumps(result.level_sizes),

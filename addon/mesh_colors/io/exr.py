@@ -1,7 +1,9 @@
 """Writing float images for Blender to load: via OpenImageIO when importable, otherwise a tiny
-uncompressed scanline OpenEXR writer (pure numpy, float or half, RGBA), so the add-on works in
-official Blender builds whose Python has no OpenImageIO."""
+scanline OpenEXR writer (numpy + zlib, float or half, RGBA, ZIP compression: lossless, 16
+scanlines per block), so the add-on works in official Blender builds whose Python has no
+OpenImageIO. The file is packed into the .blend as it is: its compression is the .blend's."""
 import struct
+import zlib
 
 import numpy as np
 
@@ -10,8 +12,24 @@ def _attr(name, typ, data):
     return name.encode() + b"\0" + typ.encode() + b"\0" + struct.pack("<i", len(data)) + data
 
 
-def write_exr_numpy(path, array, half=False):
-    """array HxWx4 (row 0 = top), written as an uncompressed RGBA scanline EXR."""
+ZIP_LINES = 16  # OpenEXR's ZIP_COMPRESSION: zlib over blocks of 16 scanlines
+ZLIB_LEVEL = 4  # lossless either way; level 4 is the knee on noisy half data (cf. bench/output_size.py)
+
+
+def _zip_block(raw):
+    """OpenEXR's ZIP transform of one block's bytes: even/odd bytes split, then a delta predictor
+    (d = b[i] - b[i-1] + 128 mod 256), zlib-compressed; the raw bytes when that is not smaller."""
+    b = np.frombuffer(raw, np.uint8)
+    t = np.concatenate([b[0::2], b[1::2]])
+    d = t.copy()
+    d[1:] = (t[1:].astype(np.int16) - t[:-1].astype(np.int16) + 128).astype(np.uint8)
+    z = zlib.compress(d.tobytes(), ZLIB_LEVEL)
+    return z if len(z) < len(raw) else raw
+
+
+def write_exr_numpy(path, array, half=False, compress=True):
+    """array HxWx4 (row 0 = top), written as an RGBA scanline EXR, ZIP-compressed (or, with
+    compress=False, uncompressed)."""
     a = np.ascontiguousarray(np.asarray(array, np.float32))
     if a.ndim != 3 or a.shape[2] not in (3, 4):
         raise ValueError("expected HxWx3/4")
@@ -22,7 +40,7 @@ def write_exr_numpy(path, array, half=False):
     chl = b"".join(n.encode() + b"\0" + struct.pack("<iB3xii", ptype, 0, 1, 1) for n in names) + b"\0"
     header = b"\x76\x2f\x31\x01" + struct.pack("<i", 2)
     header += _attr("channels", "chlist", chl)
-    header += _attr("compression", "compression", b"\0")
+    header += _attr("compression", "compression", b"\3" if compress else b"\0")
     box = struct.pack("<iiii", 0, 0, w - 1, h - 1)
     header += _attr("dataWindow", "box2i", box)
     header += _attr("displayWindow", "box2i", box)
@@ -32,17 +50,21 @@ def write_exr_numpy(path, array, half=False):
     header += _attr("screenWindowWidth", "float", struct.pack("<f", 1.0))
     header += b"\0"
     dt = np.float16 if half else np.float32
-    planes = np.stack([a[:, :, chan_index[n]] for n in names], axis=1).astype("<" + np.dtype(dt).char)  # h, nc, w
-    line_bytes = planes.shape[1] * w * np.dtype(dt).itemsize
-    table_start = len(header)
-    data_start = table_start + 8 * h
-    offsets = data_start + np.arange(h, dtype=np.int64) * (8 + line_bytes)
+    lines = ZIP_LINES if compress else 1
+    nblocks = -(-h // lines)
+    chunks = []
+    for k in range(nblocks):  # converted per block: no second full-size copy of the image
+        y0, y1 = k * lines, min(h, (k + 1) * lines)
+        planes = np.stack([a[y0:y1, :, chan_index[n]] for n in names], axis=1).astype("<" + np.dtype(dt).char)
+        raw = planes.tobytes()  # lines, channels, pixels
+        data = _zip_block(raw) if compress else raw
+        chunks.append(struct.pack("<ii", y0, len(data)) + data)
+    offsets = len(header) + 8 * nblocks + np.cumsum([0] + [len(ch) for ch in chunks[:-1]], dtype=np.int64)
     with open(path, "wb") as f:
         f.write(header)
         f.write(offsets.astype("<u8").tobytes())
-        for y in range(h):
-            f.write(struct.pack("<ii", y, line_bytes))
-            f.write(planes[y].tobytes())
+        for ch in chunks:
+            f.write(ch)
 
 
 def write_exr(path, array, half=False):

@@ -41,7 +41,9 @@ class Settings:
     sample: object               # meshcolors.SampleOptions
     texture: object              # meshcolors.TextureOptions
     measure_error: bool = True   # texture-space error after sampling (figures)
-    half_float: bool = False     # the level-0 image in the .blend as half instead of float
+    # The images in the .blend (level 0, atlas, samples) as half instead of 32-bit float (half
+    # the raw bytes); the render's seam stays <= 1e-3 (measured, blender/store.py HALF_NOTE).
+    half_float: bool = True
     # Blender-side preparation of the converted object (blender/convert.py, one undo step):
     triangulate_ngons: bool = True   # triangulate faces with more than 4 sides (quads stay); else skip
     evaluated_mesh: bool = False     # apply the modifier stack into the object's mesh first

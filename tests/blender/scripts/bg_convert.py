@@ -50,6 +50,7 @@ def main():
     l0 = np.asarray(export.stored_texture(obj, for_files=False).level(0), np.float32)
     if l0.shape == res_l0.shape:
         RESULT["texel_roundtrip_max"] = float(np.abs(l0 - res_l0).max())
+    RESULT["stored_half"] = bool(obj[store.PROP].get("half_float", False))
 
     t = time.perf_counter()
     RESULT["render"] = render.render_compare([obj], render_dir, size=128, samples=16, cameras=3)

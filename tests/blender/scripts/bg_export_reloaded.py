@@ -15,6 +15,7 @@ def main():
     for o in bpy.context.scene.objects:
         o.select_set(o in objs)
     bpy.context.view_layer.objects.active = objs[0]
+    bpy.context.scene.mesh_colors.export_files = set(export.FILES)  # every file, not the default two
     RESULT["op"] = list(bpy.ops.mesh_colors.export(directory=folder))
     RESULT["files"] = sorted(os.listdir(folder))
     import OpenImageIO as oiio

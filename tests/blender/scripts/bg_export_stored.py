@@ -8,10 +8,10 @@ import os
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from _prelude import ARGS, RESULT, bpy, import_obj, run, textured_material  # noqa: E402
+from _prelude import ARGS, RESULT, bpy, import_obj, np, run, textured_material  # noqa: E402
 
 import mesh_colors  # noqa: E402
-from mesh_colors.blender import export  # noqa: E402
+from mesh_colors.blender import export, store  # noqa: E402
 from mesh_colors.core import mc  # noqa: E402
 
 
@@ -50,6 +50,21 @@ def main():
     png = mc.read_texture(os.path.join(folder, "renamed", "base.png"))
     RESULT["seam_u8_file"] = mct.seam_error(0, "base", u8=True, images=png)
     RESULT["seam_float"] = mct.seam_error(0, "base")
+    # half float (the default) against 32-bit: packed bytes of the three images; 32-bit holds
+    # level 0 exactly as packed again from the stored samples
+    def packed(o):
+        info = o[store.PROP]
+        return sum(bpy.data.images[info[k]].packed_file.size for k in ("image", "atlas", "samples"))
+    RESULT["packed_half"] = packed(obj)
+    RESULT["stored_half"] = bool(obj[store.PROP].get("half_float", False))
+    g = mesh_colors.convert_object(obj, resolution=3, measure_error=False, half_float=False, force=True)
+    RESULT["float32_status"] = g["status"]
+    RESULT["packed_float32"] = packed(obj)
+    RESULT["float32_stored_half"] = bool(obj[store.PROP].get("half_float", True))
+    l0 = export.stored_texture(obj, for_files=False).level(0)
+    px = store.image_pixels(bpy.data.images[obj[store.PROP]["image"]])
+    RESULT["float32_level0_max_difference"] = float(np.abs(px - l0).max()) if px.shape == l0.shape else None
+    RESULT["float32_export"] = export_to(obj, os.path.join(work, "float32"))
     # an edited mesh is refused with a reason, not exported from stale data
     obj.data.vertices[0].co.x += 0.0  # geometry may move (deformation keeps the layout valid)
     bpy.ops.object.mode_set(mode='EDIT') if False else None

@@ -2,8 +2,9 @@
 sample per pixel at the pixel centre (filter width 0.01) into the diffuse-color pass (the base
 color itself: no lighting, no noise), compared per pixel with the mesh colors evaluated (core,
 linear filter) and with the MCT reference sampler (bilinear, base image) at the surface point
-under the pixel centre. Done for the float image the add-on
-stores and for an 8-bit sRGB PNG of the same layout (which Cycles filters in sRGB space), split
+under the pixel centre. Done for the image the add-on
+stores (half float by default), the same level 0 as 32-bit and as half float, and for an 8-bit
+sRGB PNG of the same layout (which Cycles filters in sRGB space), split
 into pixels near a face edge and interior ones.
 ARGS: OUT.json MODEL.obj TEXTURE.png WORKDIR"""
 import os
@@ -106,21 +107,27 @@ def main():
     RESULT["pixels"] = int(len(rows))
     RESULT["near_edge_pixels"] = int(near.sum())
 
-    # float image (what the add-on stores), then an 8-bit sRGB PNG of the same layout
-    float_img = bpy.data.images[obj[store.PROP]["image"]]
+    # the image the add-on stores (half float by default), the same level 0 as 32-bit and as half
+    # float, then an 8-bit sRGB PNG of the same layout
+    info = obj[store.PROP]
+    RESULT["stored_half"] = bool(info.get("half_float", False))
+    stored_img = bpy.data.images[info["image"]]
+    level0 = mct.level(0)
+    f32 = store.float_image("seams float32", level0, half=False)
+    f16 = store.float_image("seams half", level0, half=True)
     png = os.path.join(work, "base8.png")
     mct.write(png)
     img8 = bpy.data.images.load(png)
     img8.colorspace_settings.name = "sRGB"
     out = {}
-    for name, img in (("float", float_img), ("u8_srgb", img8)):
+    for name, img in (("stored", stored_img), ("float32", f32), ("half", f16), ("u8_srgb", img8)):
         for slot in obj.material_slots:
             for n in slot.material.node_tree.nodes:
                 if n.type == 'TEX_IMAGE':
                     n.image = img
         px = render_diffcol(scene, os.path.join(work, "diffcol_%s.exr" % name))
         got = px[jj, ii]
-        rr = ref_float if name == "float" else ref_u8
+        rr = ref_u8 if name == "u8_srgb" else ref_float
         if os.environ.get("MC_DEBUG"):
             dbg = np.zeros((SIZE, SIZE, 3), np.float32)
             dbg[jj, ii] = ref
