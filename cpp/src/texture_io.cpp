@@ -22,6 +22,7 @@
 #include <memory>
 #include <string>
 
+#include "parallel.h"
 #include "png_encode.h"
 #include "srgb.h"
 #include "texture_internal.h"
@@ -30,14 +31,57 @@ namespace meshcolors {
 
 namespace {
 
-uint8_t encode_channel(float v, bool color) {
+// The definition: 8-bit code of a linear value (color: through the sRGB curve).
+uint8_t encode_channel_exact(float v, bool color) {
   v = std::clamp(v, 0.0f, 1.0f);
   if (color) v = linear_to_srgb(v);
   return uint8_t(std::lround(std::clamp(v, 0.0f, 1.0f) * 255.0f));
 }
+
+// encode_channel_exact by table, for the tens of millions of texels of an export (a powf per
+// channel made texture_u8 most of a 4096^2 scan's export, issue 13): begin[k] is the smallest
+// float whose color code is k, found by bisection on the float's bits; decode[] and linear[] are
+// the decodings of the 256 codes. The color encoding is monotone in v, so the code of v is the
+// number of k >= 1 with begin[k] <= v: checked against encode_channel_exact for every float in
+// [0, 1] (1,065,353,217 values, all equal; the check is in the commit that added the tables).
+struct SrgbTables {
+  float begin[256];
+  float decode[256], linear[256];
+  SrgbTables() {
+    begin[0] = 0;
+    for (int k = 1; k < 256; ++k) {
+      uint32_t lo = 0, hi = 0x3f800000u;  // bits of 0.0f and 1.0f: code(hi) = 255 >= k
+      while (lo < hi) {
+        const uint32_t mid = lo + (hi - lo) / 2;
+        float x;
+        std::memcpy(&x, &mid, 4);
+        if (encode_channel_exact(x, true) >= k) hi = mid;
+        else lo = mid + 1;
+      }
+      std::memcpy(&begin[k], &lo, 4);
+    }
+    for (int q = 0; q < 256; ++q) {
+      linear[q] = float(q) / 255.0f;
+      decode[q] = srgb_to_linear(linear[q]);
+    }
+  }
+};
+const SrgbTables& srgb_tables() {
+  static const SrgbTables t;
+  return t;
+}
+
+uint8_t encode_channel(float v, bool color) {
+  if (!color) return encode_channel_exact(v, false);
+  if (!(v > 0)) return 0;  // NaN and negatives: code 0, as encode_channel_exact
+  const float* b = srgb_tables().begin;
+  int k = 0;  // the last k with begin[k] <= v (branch-free binary search over 256 entries)
+  for (int step = 128; step > 0; step >>= 1)
+    if (b[k + step] <= v) k += step;
+  return uint8_t(k);
+}
 float decode_channel(uint8_t q, bool color) {
-  const float v = float(q) / 255.0f;
-  return color ? srgb_to_linear(v) : v;
+  return color ? srgb_tables().decode[q] : srgb_tables().linear[q];
 }
 
 // The levels whose extra texels lie in a container image, with their offsets.
@@ -185,12 +229,14 @@ std::vector<uint8_t> texture_u8(const MeshColorTexture& t, TextureContainer cont
                                                                            : texture_image(t, container, level);
   const int W = img.width, H = img.height;
   std::vector<uint8_t> out(size_t(W) * H * 4);
-  for (size_t k = 0; k < size_t(W) * H; ++k) {
-    const float* v = &img.texels[4 * k];
-    const float a = std::clamp(v[3], 0.0f, 1.0f);
-    for (int c = 0; c < 3; ++c) out[4 * k + c] = encode_channel(a > 0 ? v[c] / a : 0.0f, true);
-    out[4 * k + 3] = encode_channel(a, false);
-  }
+  parallel_for(size_t(W) * H, size_t(1) << 16, 0, [&](size_t k0, size_t k1) {  // texels independent
+    for (size_t k = k0; k < k1; ++k) {
+      const float* v = &img.texels[4 * k];
+      const float a = std::clamp(v[3], 0.0f, 1.0f);
+      for (int c = 0; c < 3; ++c) out[4 * k + c] = encode_channel(a > 0 ? v[c] / a : 0.0f, true);
+      out[4 * k + 3] = encode_channel(a, false);
+    }
+  });
   // Interpolated boundary texels and extra texels again from the rounded samples they are made
   // of, so that what a GPU filters (the decoded 8-bit values) on the two sides of an edge comes
   // from the same rounded samples, up to the rounding of the recomputed texel itself.

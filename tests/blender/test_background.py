@@ -131,9 +131,9 @@ def test_cycles_render_has_no_seams_in_float(seams):
     reference computes, at face edges as inside faces (no seam, to float rounding), in 32-bit
     float as in half float."""
     assert seams["near_edge_pixels"] > 1000
-    # 32-bit, half (issue 13: the default where the seam stays <= 1e-3) and what the add-on stored
-    assert seams["stored_half"]  # the default
-    for kind in ("float32", "half", "stored"):
+    # 32-bit and half float (issue 13: the default, as the seam stays <= 1e-3); they do differ
+    assert seams["half_vs_float32_texels"] > 0
+    for kind in ("float32", "half"):
         f = seams["render_vs_mesh_colors"][kind]
         assert f["max_near_edge"] < 1e-3 and f["max_interior"] < 1e-3, (kind, f)
 

@@ -2,9 +2,9 @@
 sample per pixel at the pixel centre (filter width 0.01) into the diffuse-color pass (the base
 color itself: no lighting, no noise), compared per pixel with the mesh colors evaluated (core,
 linear filter) and with the MCT reference sampler (bilinear, base image) at the surface point
-under the pixel centre. Done for the image the add-on
-stores (half float by default), the same level 0 as 32-bit and as half float, and for an 8-bit
-sRGB PNG of the same layout (which Cycles filters in sRGB space), split
+under the pixel centre. Done for the level 0
+the add-on stores, as 32-bit float and as half float (the default), and for an 8-bit sRGB PNG of
+the same layout (which Cycles filters in sRGB space), split
 into pixels near a face edge and interior ones.
 ARGS: OUT.json MODEL.obj TEXTURE.png WORKDIR"""
 import os
@@ -39,7 +39,9 @@ def main():
     bpy.ops.wm.read_factory_settings(use_empty=True)
     obj = import_obj(model)
     obj.data.materials.append(textured_material("source", texture))
-    f = mesh_colors.convert_object(obj, resolution=3, measure_error=False)
+    # 32-bit: level 0 packed again from the stored samples is then the conversion's own, exactly
+    # (test_export_stored.py); its half-float copy is what the default (half_float) stores
+    f = mesh_colors.convert_object(obj, resolution=3, measure_error=False, half_float=False)
     RESULT["status"] = f["status"]
     mct = export.stored_texture(obj, for_files=False)  # the layout of the images in the .blend
     colors = mct.colors
@@ -107,20 +109,18 @@ def main():
     RESULT["pixels"] = int(len(rows))
     RESULT["near_edge_pixels"] = int(near.sum())
 
-    # the image the add-on stores (half float by default), the same level 0 as 32-bit and as half
-    # float, then an 8-bit sRGB PNG of the same layout
+    # the level 0 the add-on stores as 32-bit float and as half float (the default), then an 8-bit
+    # sRGB PNG of the same layout
     info = obj[store.PROP]
-    RESULT["stored_half"] = bool(info.get("half_float", False))
-    stored_img = bpy.data.images[info["image"]]
-    level0 = mct.level(0)
-    f32 = store.float_image("seams float32", level0, half=False)
-    f16 = store.float_image("seams half", level0, half=True)
+    f32 = bpy.data.images[info["image"]]
+    f16 = store.float_image("seams half", mct.level(0), half=True)
+    RESULT["half_vs_float32_texels"] = float(np.abs(store.image_pixels(f16) - store.image_pixels(f32)).max())
     png = os.path.join(work, "base8.png")
     mct.write(png)
     img8 = bpy.data.images.load(png)
     img8.colorspace_settings.name = "sRGB"
     out = {}
-    for name, img in (("stored", stored_img), ("float32", f32), ("half", f16), ("u8_srgb", img8)):
+    for name, img in (("float32", f32), ("half", f16), ("u8_srgb", img8)):
         for slot in obj.material_slots:
             for n in slot.material.node_tree.nodes:
                 if n.type == 'TEX_IMAGE':
