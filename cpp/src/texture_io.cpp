@@ -19,6 +19,7 @@
 #include <cmath>
 #include <cstring>
 #include <iterator>
+#include <limits>
 #include <memory>
 #include <string>
 
@@ -40,17 +41,22 @@ uint8_t encode_channel_exact(float v, bool color) {
 
 // encode_channel_exact by table, for the tens of millions of texels of an export (a powf per
 // channel made texture_u8 most of a 4096^2 scan's export, issue 13): begin[k] is the smallest
-// float whose color code is k, found by bisection on the float's bits; decode[] and linear[] are
-// the decodings of the 256 codes. The color encoding is monotone in v, so the code of v is the
-// number of k >= 1 with begin[k] <= v: checked against encode_channel_exact for every float in
-// [0, 1] (1,065,353,217 values, all equal; the check is in the commit that added the tables).
+// float whose color code is k, found by bisection on the float's bits; bucket[i] is the code of
+// the smallest float whose bits >> 15 are i (v in [0, 1]: 8 mantissa bits, buckets narrower than
+// a code, so the code of v is bucket[i] or a few more, up to the next begin[] above v). The color
+// encoding is monotone in v: checked against encode_channel_exact for every float in [0, 1]
+// (1,065,353,217 values, all equal; the check is in the commit that added the tables).
+// decode[] and linear[] are the decodings of the 256 codes.
+constexpr uint32_t kOneBits = 0x3f800000u, kBucketShift = 15;
 struct SrgbTables {
-  float begin[256];
+  float begin[257];
+  uint8_t bucket[(kOneBits >> kBucketShift) + 1];
   float decode[256], linear[256];
   SrgbTables() {
     begin[0] = 0;
+    begin[256] = std::numeric_limits<float>::infinity();
     for (int k = 1; k < 256; ++k) {
-      uint32_t lo = 0, hi = 0x3f800000u;  // bits of 0.0f and 1.0f: code(hi) = 255 >= k
+      uint32_t lo = 0, hi = kOneBits;  // code(1.0f) = 255 >= k
       while (lo < hi) {
         const uint32_t mid = lo + (hi - lo) / 2;
         float x;
@@ -59,6 +65,12 @@ struct SrgbTables {
         else lo = mid + 1;
       }
       std::memcpy(&begin[k], &lo, 4);
+    }
+    for (uint32_t i = 0; i <= (kOneBits >> kBucketShift); ++i) {
+      const uint32_t bits = i << kBucketShift;
+      float x;
+      std::memcpy(&x, &bits, 4);
+      bucket[i] = encode_channel_exact(x, true);
     }
     for (int q = 0; q < 256; ++q) {
       linear[q] = float(q) / 255.0f;
@@ -74,10 +86,12 @@ const SrgbTables& srgb_tables() {
 uint8_t encode_channel(float v, bool color) {
   if (!color) return encode_channel_exact(v, false);
   if (!(v > 0)) return 0;  // NaN and negatives: code 0, as encode_channel_exact
-  const float* b = srgb_tables().begin;
-  int k = 0;  // the last k with begin[k] <= v (branch-free binary search over 256 entries)
-  for (int step = 128; step > 0; step >>= 1)
-    if (b[k + step] <= v) k += step;
+  if (!(v < 1)) return 255;
+  uint32_t bits;
+  std::memcpy(&bits, &v, 4);
+  const SrgbTables& t = srgb_tables();
+  int k = t.bucket[bits >> kBucketShift];
+  while (t.begin[k + 1] <= v) ++k;
   return uint8_t(k);
 }
 float decode_channel(uint8_t q, bool color) {
@@ -225,8 +239,11 @@ std::vector<uint8_t> texture_u8(const MeshColorTexture& t, TextureContainer cont
                                 int* height, bool padded) {
   if (container == TextureContainer::Chain && (level < 0 || level >= t.chain_level_count))
     throw Error("texture level out of range (the chain holds " + std::to_string(t.chain_level_count) + ")");
-  const TextureImage img = container == TextureContainer::Chain && !padded ? t.levels[level]
-                                                                           : texture_image(t, container, level);
+  // Level 0 and unpadded chain levels are read in place (a copy was 16 bytes per texel).
+  TextureImage built;
+  const bool in_place = container == TextureContainer::Base || (container == TextureContainer::Chain && !padded);
+  if (!in_place) built = texture_image(t, container, level);
+  const TextureImage& img = in_place ? t.levels[container == TextureContainer::Base ? 0 : level] : built;
   const int W = img.width, H = img.height;
   std::vector<uint8_t> out(size_t(W) * H * 4);
   parallel_for(size_t(W) * H, size_t(1) << 16, 0, [&](size_t k0, size_t k1) {  // texels independent
