@@ -219,6 +219,10 @@ def main():
                  fig["cli_wall_seconds"]))
         print("convert breakdown (s): %s" % ", ".join("%s %.2f" % (k, v) for k, v in obj.items()
                                                      if k.endswith("_seconds") and isinstance(v, (int, float))))
+        for p in fig["mct_files"]:
+            if p.endswith("_mct.json"):
+                st = json.load(open(p)).get("seconds", {})
+                print("export breakdown (s): %s" % ", ".join("%s %.2f" % kv for kv in st.items()))
         print("samples %d, texture PSNR %s dB" % (FIGURES["samples"], "%.2f" % obj["error_psnr"] if "error_psnr" in obj else "-"))
         print(".blend: %d bytes (%.1f MB)" % (FIGURES["blend_bytes"], FIGURES["blend_bytes"] / 1e6))
         for k, v in sorted(files.items()):

@@ -22,14 +22,16 @@ def convert(args, timeout=300):
     return proc
 
 
-def check_outputs(outdir, name, n_objects):
+def check_outputs(outdir, name, n_objects, files=("atlas.png", "base.png")):
     fig = os.path.join(outdir, name + "_figures.json")
     assert os.path.exists(fig)
     summary = json.load(open(fig))
     assert len(summary["objects"]) >= n_objects and not summary["skipped"], summary["skipped"]
     assert os.path.getsize(os.path.join(outdir, name + ".blend")) > 10_000
     mct = [f for _, _, fs in os.walk(os.path.join(outdir, "mct")) for f in fs]
-    assert "chain.exr" in mct and "base.png" in mct and any(f.endswith("_mct.json") for f in mct), mct
+    # the files asked for (default: level 0 and the atlas, issue 13), per object, and the json
+    assert sorted(f for f in mct if not f.endswith("_mct.json")) == sorted(list(files) * len(summary["objects"])), mct
+    assert sum(f.endswith("_mct.json") for f in mct) == len(summary["objects"]), mct
     renders = os.listdir(os.path.join(outdir, "renders"))
     assert sum(f.endswith("_original.png") for f in renders) == 2
     assert sum(f.endswith("_converted.png") for f in renders) == 2
@@ -55,9 +57,16 @@ def test_obj_without_mtl(tmp_path):
 
 
 def test_obj_with_mtl(tmp_path, inputs):
-    proc = convert([str(inputs / "demo.obj"), str(tmp_path)] + FAST)
+    """Also: --export picks the files, --float32 stores 32-bit images."""
+    proc = convert([str(inputs / "demo.obj"), str(tmp_path)] + FAST + ["--export", "exr,base", "--float32"])
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-2000:]
-    check_outputs(str(tmp_path), "demo", 2)
+    summary = check_outputs(str(tmp_path), "demo", 2, files=("base.png", "chain.exr"))
+    assert summary["options"]["half_float"] is False
+
+
+def test_export_option_refuses_unknown_files(tmp_path):
+    proc = convert([str(tmp_path / "x.obj"), str(tmp_path / "out"), "--export", "base,jpg"])
+    assert proc.returncode != 0 and "--export: unknown file 'jpg'" in proc.stderr, proc.stderr[-2000:]
 
 
 def test_glb(tmp_path, inputs):

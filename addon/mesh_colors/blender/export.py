@@ -15,6 +15,7 @@ files).
 """
 import json
 import os
+import time
 
 import bpy
 import numpy as np
@@ -22,6 +23,9 @@ import numpy as np
 from ..core import require
 from ..io import pipeline
 from . import extract, store
+
+
+STAGE_SECONDS = {}  # of the last stored_texture() (bench/output_size.py prints them)
 
 
 def stored_texture(obj, for_files=True):
@@ -41,7 +45,9 @@ def stored_texture(obj, for_files=True):
     img = bpy.data.images.get(info["samples"])
     if img is None:
         raise ValueError("%s: its samples image %r is missing: convert it again" % (obj.name, info["samples"]))
+    t = time.perf_counter()
     samples = store.read_samples(img, int(info["sample_count"]))
+    STAGE_SECONDS["read_samples"] = time.perf_counter() - t
     face_r = np.empty(len(sizes), np.int32)
     me.attributes["mc_r"].data.foreach_get("value", face_r)
     md = pipeline.MeshData(obj.name, pos, sizes, cv, extract.uv_array(me, store.UV_NAME), np.zeros(len(sizes), np.int32))
@@ -63,15 +69,21 @@ def export_object(obj, folder, files=DEFAULT_FILES):
     unknown = [f for f in files if f not in FILES]
     if unknown or not files:
         raise ValueError("unknown export file %r (known: %s)" % (unknown[0] if unknown else "", ", ".join(FILES)))
+    t0 = time.perf_counter()
     mct = stored_texture(obj)
+    t1 = time.perf_counter()
     base = bpy.path.clean_name(obj.name)
     files = list(mct.write(os.path.join(folder, base), files=list(files)))
+    t2 = time.perf_counter()
+    seam = mct.seam_error(0, "base", u8=True)
     info = obj[store.PROP]
     meta = {"object": obj.name, "figures": json.loads(info.get("figures", "{}")),
             "atlas_offsets": [[int(x) for x in o] for o in mct.atlas_offsets],
             "level_sizes": [[int(x) for x in o] for o in mct.level_sizes],
-            "seam_error_u8_base": mct.seam_error(0, "base", u8=True),
-            "files": [os.path.basename(f) for f in files]}
+            "seam_error_u8_base": seam,
+            "files": [os.path.basename(f) for f in files],
+            # where an export's time goes (read + pack again, write the files, the seam figure)
+            "seconds": dict(STAGE_SECONDS, stored_texture=t1 - t0, write=t2 - t1, seam_error=time.perf_counter() - t2)}
     p = os.path.join(folder, base + "_mct.json")
     with open(p, "w") as f:
         json.dump(meta, f, indent=1)

@@ -1,7 +1,7 @@
-"""Writing float images for Blender to load: via OpenImageIO when importable, otherwise a tiny
-scanline OpenEXR writer (numpy + zlib, float or half, RGBA, ZIP compression: lossless, 16
+"""Writing float images for Blender to load: via OpenImageIO when importable (PIZ compression),
+otherwise a tiny scanline OpenEXR writer (numpy + zlib, float or half, RGBA, ZIP compression, 16
 scanlines per block), so the add-on works in official Blender builds whose Python has no
-OpenImageIO. The file is packed into the .blend as it is: its compression is the .blend's."""
+OpenImageIO. Both lossless. The file is packed into the .blend as it is."""
 import struct
 import zlib
 
@@ -13,7 +13,9 @@ def _attr(name, typ, data):
 
 
 ZIP_LINES = 16  # OpenEXR's ZIP_COMPRESSION: zlib over blocks of 16 scanlines
-ZLIB_LEVEL = 4  # lossless either way; level 4 is the knee on noisy half data (cf. bench/output_size.py)
+# Noisy half RGBA (a scan's texels, 2048 x 1024): level 1 gives 0.488 of the raw bytes in 1.04 s,
+# level 4 0.480 in 1.76 s (loaded 2-core machine).
+ZLIB_LEVEL = 1
 
 
 def _zip_block(raw):
@@ -76,7 +78,9 @@ def write_exr(path, array, half=False):
         oiio = None
     if oiio is not None:
         spec = oiio.ImageSpec(a.shape[1], a.shape[0], a.shape[2], "half" if half else "float")
-        spec.attribute("compression", "zip")
+        # PIZ (lossless wavelet + Huffman): on noisy half RGBA 0.465 of the raw bytes in 0.51 s;
+        # ZIP 0.480 in 0.83 s; none 1.0 in 0.22 s (2048 x 1024, OIIO 2.4, loaded 2-core machine)
+        spec.attribute("compression", "piz")
         out = oiio.ImageOutput.create(path)
         if out is not None and out.open(path, spec):
             ok = out.write_image(a)
