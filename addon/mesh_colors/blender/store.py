@@ -5,7 +5,7 @@ What a converted object gets:
   "MC <object> atlas" (the mip atlas, for the viewport preview) and "MC <object> samples" (the
   sampled mesh colors themselves, RGBA, one sample per texel in storage order, packed: what export
   packs again, so files do not depend on anything kept in memory). All three half float by
-  default (Settings.half_float; 32-bit float without it), ZIP-compressed EXR (lossless): see
+  default (Settings.half_float; 32-bit float without it), lossless PIZ/ZIP EXR (io/exr.py): see
   HALF_NOTE below;
 - UV map "MeshColors" (level-0 UVs), corner attribute "mc_u_s" (a 3D vector (u_s, 0): a 2D
   corner attribute would be a UV map), face attributes "mc_u_d", "mc_r" and "mc_block_r" (4D
