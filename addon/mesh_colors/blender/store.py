@@ -42,7 +42,8 @@ def linear_colorspace_name():
 # HALF_NOTE (issue 13, measured): half level 0 renders in Cycles within 1e-3 of the float
 # reference at face edges (tests/blender/test_background.py, bg_render_seams.py); half samples
 # change 0.06% of the 8-bit export's bytes by 1-2 codes (rounding flips; the seam is unchanged)
-# and chain.exr by at most one half ulp (bench/output_size.py prints the sizes).
+# and chain.exr by at most one half ulp. Packed bytes of the three images, spot at density (2.63M
+# samples): 20.9 MB as 32-bit, 7.4 MB as half (PIZ both); bench/output_size.py for a 4096^2 scan.
 
 
 def float_image(name, array, half=False, data=False):
