@@ -11,9 +11,10 @@ namespace meshcolors {
 // row 0 at the top. Every row has filter Up; the rows are deflated (zlib, level 1, Z_RLE) in
 // bands of a fixed size that depends on the width only, each band on its own (no shared
 // history), concatenated with sync flushes: the bytes do not depend on `threads` (0: all cores).
-// Throws Error when zlib fails. Why these choices: on a noisy 4096^2 scan's level 0 they give a
-// file 8% smaller than libpng's defaults (adaptive filters, level 6) at several times the speed
-// (bench/output_size.py; numbers in the commit).
+// Throws IOError when zlib fails. Why these choices, measured on the generated 4096^2 scan of
+// bench/output_size.py (loaded 2-core machine): its level 0 (6063 x 9546) is 131.3 MB against
+// 133.2 MB from libpng's defaults (adaptive filters, level 6), and on a band of it one thread
+// deflates Up + Z_RLE at 29 MB/s, level 6 at 3-6 MB/s, level 1 at 8-12 MB/s.
 std::vector<unsigned char> encode_png_rgba8(const uint8_t* rgba, int width, int height, int threads);
 
 }  // namespace meshcolors

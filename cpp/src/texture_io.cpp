@@ -309,9 +309,9 @@ std::vector<TextureImage> texture_images_u8(const MeshColorTexture& t, TextureCo
 }
 
 #if MESHCOLORS_HAVE_OIIO
-// Own encoder (zlib, parallel bands), not OpenImageIO's (libpng, adaptive filters, level 6): 8%
-// smaller and several times faster on a noisy scan, where libpng's took most of a 110 s export
-// (issue 13; png_encode.h).
+// Own encoder (zlib, parallel bands), not OpenImageIO's (libpng, adaptive filters, level 6):
+// slightly smaller and 5-10x faster per thread on a noisy scan, where the PNGs were a large part
+// of a 110 s export (issue 13; figures in png_encode.h).
 void write_texture_png(const std::string& path, const MeshColorTexture& t, TextureContainer container) {
   if (container == TextureContainer::Chain) container = TextureContainer::Base;
   int W, H;
