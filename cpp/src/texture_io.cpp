@@ -1,6 +1,6 @@
 // Mesh color texture files (C. Yuksel, "Mesh Color Textures", HPG 2017) with OpenImageIO:
-// 8-bit sRGB PNG of the base or atlas image, half EXR with the chain as real MIP levels, float
-// TIFF with one subimage per level; and reading any of them back.
+// 8-bit sRGB PNG of the base or atlas image (own zlib encoder, png_encode.h), half EXR with the
+// chain as real MIP levels, float TIFF with one subimage per level; and reading any of them back.
 // Built with MESHCOLORS_OIIO=OFF (the Blender build) the writers are the small ones at the end of
 // this file and reading files throws IOError.
 #ifndef MESHCOLORS_HAVE_OIIO
@@ -19,9 +19,12 @@
 #include <cmath>
 #include <cstring>
 #include <iterator>
+#include <limits>
 #include <memory>
 #include <string>
 
+#include "parallel.h"
+#include "png_encode.h"
 #include "srgb.h"
 #include "texture_internal.h"
 
@@ -29,14 +32,70 @@ namespace meshcolors {
 
 namespace {
 
-uint8_t encode_channel(float v, bool color) {
+// The definition: 8-bit code of a linear value (color: through the sRGB curve).
+uint8_t encode_channel_exact(float v, bool color) {
   v = std::clamp(v, 0.0f, 1.0f);
   if (color) v = linear_to_srgb(v);
   return uint8_t(std::lround(std::clamp(v, 0.0f, 1.0f) * 255.0f));
 }
+
+// encode_channel_exact by table, for the tens of millions of texels of an export (a powf per
+// channel made texture_u8 most of a 4096^2 scan's export, issue 13): begin[k] is the smallest
+// float whose color code is k, found by bisection on the float's bits; bucket[i] is the code of
+// the smallest float whose bits >> 15 are i (v in [0, 1]: 8 mantissa bits, buckets narrower than
+// a code, so the code of v is bucket[i] or a few more, up to the next begin[] above v). The color
+// encoding is monotone in v: checked against encode_channel_exact for every float in [0, 1]
+// (1,065,353,217 values, all equal; the check is in the commit that added the tables).
+// decode[] and linear[] are the decodings of the 256 codes.
+constexpr uint32_t kOneBits = 0x3f800000u, kBucketShift = 15;
+struct SrgbTables {
+  float begin[257];
+  uint8_t bucket[(kOneBits >> kBucketShift) + 1];
+  float decode[256], linear[256];
+  SrgbTables() {
+    begin[0] = 0;
+    begin[256] = std::numeric_limits<float>::infinity();
+    for (int k = 1; k < 256; ++k) {
+      uint32_t lo = 0, hi = kOneBits;  // code(1.0f) = 255 >= k
+      while (lo < hi) {
+        const uint32_t mid = lo + (hi - lo) / 2;
+        float x;
+        std::memcpy(&x, &mid, 4);
+        if (encode_channel_exact(x, true) >= k) hi = mid;
+        else lo = mid + 1;
+      }
+      std::memcpy(&begin[k], &lo, 4);
+    }
+    for (uint32_t i = 0; i <= (kOneBits >> kBucketShift); ++i) {
+      const uint32_t bits = i << kBucketShift;
+      float x;
+      std::memcpy(&x, &bits, 4);
+      bucket[i] = encode_channel_exact(x, true);
+    }
+    for (int q = 0; q < 256; ++q) {
+      linear[q] = float(q) / 255.0f;
+      decode[q] = srgb_to_linear(linear[q]);
+    }
+  }
+};
+const SrgbTables& srgb_tables() {
+  static const SrgbTables t;
+  return t;
+}
+
+uint8_t encode_channel(float v, bool color) {
+  if (!color) return encode_channel_exact(v, false);
+  if (!(v > 0)) return 0;  // NaN and negatives: code 0, as encode_channel_exact
+  if (!(v < 1)) return 255;
+  uint32_t bits;
+  std::memcpy(&bits, &v, 4);
+  const SrgbTables& t = srgb_tables();
+  int k = t.bucket[bits >> kBucketShift];
+  while (t.begin[k + 1] <= v) ++k;
+  return uint8_t(k);
+}
 float decode_channel(uint8_t q, bool color) {
-  const float v = float(q) / 255.0f;
-  return color ? srgb_to_linear(v) : v;
+  return color ? srgb_tables().decode[q] : srgb_tables().linear[q];
 }
 
 // The levels whose extra texels lie in a container image, with their offsets.
@@ -180,16 +239,21 @@ std::vector<uint8_t> texture_u8(const MeshColorTexture& t, TextureContainer cont
                                 int* height, bool padded) {
   if (container == TextureContainer::Chain && (level < 0 || level >= t.chain_level_count))
     throw Error("texture level out of range (the chain holds " + std::to_string(t.chain_level_count) + ")");
-  const TextureImage img = container == TextureContainer::Chain && !padded ? t.levels[level]
-                                                                           : texture_image(t, container, level);
+  // Level 0 and unpadded chain levels are read in place (a copy was 16 bytes per texel).
+  TextureImage built;
+  const bool in_place = container == TextureContainer::Base || (container == TextureContainer::Chain && !padded);
+  if (!in_place) built = texture_image(t, container, level);
+  const TextureImage& img = in_place ? t.levels[container == TextureContainer::Base ? 0 : level] : built;
   const int W = img.width, H = img.height;
   std::vector<uint8_t> out(size_t(W) * H * 4);
-  for (size_t k = 0; k < size_t(W) * H; ++k) {
-    const float* v = &img.texels[4 * k];
-    const float a = std::clamp(v[3], 0.0f, 1.0f);
-    for (int c = 0; c < 3; ++c) out[4 * k + c] = encode_channel(a > 0 ? v[c] / a : 0.0f, true);
-    out[4 * k + 3] = encode_channel(a, false);
-  }
+  parallel_for(size_t(W) * H, size_t(1) << 16, 0, [&](size_t k0, size_t k1) {  // texels independent
+    for (size_t k = k0; k < k1; ++k) {
+      const float* v = &img.texels[4 * k];
+      const float a = std::clamp(v[3], 0.0f, 1.0f);
+      for (int c = 0; c < 3; ++c) out[4 * k + c] = encode_channel(a > 0 ? v[c] / a : 0.0f, true);
+      out[4 * k + 3] = encode_channel(a, false);
+    }
+  });
   // Interpolated boundary texels and extra texels again from the rounded samples they are made
   // of, so that what a GPU filters (the decoded 8-bit values) on the two sides of an edge comes
   // from the same rounded samples, up to the rounding of the recomputed texel itself.
@@ -245,16 +309,15 @@ std::vector<TextureImage> texture_images_u8(const MeshColorTexture& t, TextureCo
 }
 
 #if MESHCOLORS_HAVE_OIIO
+// Own encoder (zlib, parallel bands), not OpenImageIO's (libpng, adaptive filters, level 6):
+// slightly smaller and 5-10x faster per thread on a noisy scan, where the PNGs were a large part
+// of a 110 s export (issue 13; figures in png_encode.h).
 void write_texture_png(const std::string& path, const MeshColorTexture& t, TextureContainer container) {
   if (container == TextureContainer::Chain) container = TextureContainer::Base;
   int W, H;
   const std::vector<uint8_t> px = texture_u8(t, container, 0, &W, &H);
-  Encoder enc(path);
-  OIIO::ImageSpec spec(W, H, 4, OIIO::TypeDesc::UINT8);
-  spec.attribute("oiio:ColorSpace", "sRGB");
-  spec.attribute("oiio:UnassociatedAlpha", 1);  // the bytes are straight alpha already
-  if (!enc.out->open(enc.target(), spec) || !enc.out->write_image(OIIO::TypeDesc::UINT8, px.data())) enc.fail();
-  enc.finish();
+  const std::vector<unsigned char> bytes = encode_png_rgba8(px.data(), W, H, 0);
+  write_file(path, bytes.data(), bytes.size());
 }
 
 // The time stamp written into EXR (capDate) and TIFF (DateTime) files. OIIO writes the clock's

@@ -8,13 +8,15 @@ samples), so export right after a conversion, after renaming the object, after s
 reloading the .blend, or in another Blender session writes the same bytes.
 
 Into <folder>/<object>/, by the core's writers (OpenImageIO's, or in the build for Blender its
-own small ones): base.png and atlas.png (8-bit sRGB), chain.exr (half, real mip levels) and
-chain.tif (float, one subimage per level). Always <object>_mct.json (figures, atlas offsets,
-level sizes, files). The other maps of the material (issue 11) go into <folder>/<object> <map>/,
-the same files in the same layout.
+own small ones), the files asked for (FILES; default DEFAULT_FILES, the level-0 image and the
+atlas): base.png and atlas.png (8-bit sRGB), chain.exr (half, real mip levels) and chain.tif
+(float, one subimage per level). Always <object>_mct.json (figures, atlas offsets, level sizes,
+files). The other maps of the material (issue 11) go into <folder>/<object> <map>/, the same
+files in the same layout.
 """
 import json
 import os
+import time
 
 import bpy
 import numpy as np
@@ -22,6 +24,9 @@ import numpy as np
 from ..core import require
 from ..io import pipeline
 from . import extract, store
+
+
+STAGE_SECONDS = {}  # of the last stored_texture() (bench/output_size.py prints them)
 
 
 def stored_maps(obj):
@@ -53,7 +58,9 @@ def stored_texture(obj, for_files=True, map_name=None):
     img = bpy.data.images.get(stored["samples"])
     if img is None:
         raise ValueError("%s: its samples image %r is missing: convert it again" % (obj.name, stored["samples"]))
+    t = time.perf_counter()
     samples = store.read_samples(img, int(stored["sample_count"]))
+    STAGE_SECONDS["read_samples"] = time.perf_counter() - t
     face_r = np.empty(len(sizes), np.int32)
     me.attributes["mc_r"].data.foreach_get("value", face_r)
     md = pipeline.MeshData(obj.name, pos, sizes, cv, extract.uv_array(me, store.UV_NAME), np.zeros(len(sizes), np.int32))
@@ -61,22 +68,56 @@ def stored_texture(obj, for_files=True, map_name=None):
     return pipeline.repack(md, face_r, samples, options.replace(adjust_8bit=True) if for_files else options)
 
 
-def export_object(obj, folder):
-    """Writes the files of one converted object; returns their paths. Raises ValueError (not
-    converted, or changed since) and OSError (cannot write)."""
+# What export can write, and what it writes unless asked: every container on a 4096^2 scan was
+# 810 MB and most of the 110 s export (issue 13); the level-0 image and the atlas are what a
+# renderer and the preview use.
+FILES = ("base.png", "atlas.png", "chain.exr", "chain.tif")
+DEFAULT_FILES = ("base.png", "atlas.png")
+
+
+def map_files(requested, data):
+    """The files written for one map: as requested, except that a data map (roughness, metallic,
+    normal: stored linear, read as Non-Color) gets chain.exr (linear half) in place of the 8-bit
+    PNGs, which the core's writers always encode as sRGB: a Non-Color read of them would be wrong."""
+    if not data:
+        return list(requested)
+    out = [f for f in requested if not f.endswith(".png")]
+    if len(out) < len(requested) and "chain.exr" not in out:
+        out.append("chain.exr")
+    return out
+
+
+def export_object(obj, folder, files=DEFAULT_FILES):
+    """Writes the files of one converted object (names from FILES); returns their paths. Raises
+    ValueError (not converted, or changed since; an unknown file name) and OSError (cannot
+    write)."""
+    unknown = [f for f in files if f not in FILES]
+    if unknown or not files:
+        raise ValueError("unknown export file %r (known: %s)" % (unknown[0] if unknown else "", ", ".join(FILES)))
+    t0 = time.perf_counter()
     mct = stored_texture(obj)
+    t1 = time.perf_counter()
     base = bpy.path.clean_name(obj.name)
-    files = list(mct.write(os.path.join(folder, base)))
+    requested = list(files)
+    files = list(mct.write(os.path.join(folder, base), files=requested))
+    t2 = time.perf_counter()
+    seam = mct.seam_error(0, "base", u8=True)
+    t3 = time.perf_counter()
     info = obj[store.PROP]
     meta = {"object": obj.name, "figures": json.loads(info.get("figures", "{}")),
             "atlas_offsets": [[int(x) for x in o] for o in mct.atlas_offsets],
             "level_sizes": [[int(x) for x in o] for o in mct.level_sizes],
-            "seam_error_u8_base": mct.seam_error(0, "base", u8=True),
+            "seam_error_u8_base": seam,
             "files": [os.path.basename(f) for f in files]}
+    data_maps = {m["name"] for m in json.loads(info.get("maps", "[]")) if m.get("data")}
     for name in stored_maps(obj):  # the other maps, same layout: <folder>/<object> <map>/
-        sub = list(stored_texture(obj, map_name=name).write(os.path.join(folder, base + " " + bpy.path.clean_name(name))))
+        sub = list(stored_texture(obj, map_name=name).write(os.path.join(folder, base + " " + bpy.path.clean_name(name)),
+                                                            files=map_files(requested, name in data_maps)))
         meta.setdefault("maps", {})[name] = [os.path.relpath(f, folder) for f in sub]
         files += sub
+    # where an export's time goes (read + pack again, write the files, the seam figure, the other maps)
+    meta["seconds"] = dict(STAGE_SECONDS, stored_texture=t1 - t0, write=t2 - t1, seam_error=t3 - t2,
+                           maps=time.perf_counter() - t3)
     p = os.path.join(folder, base + "_mct.json")
     with open(p, "w") as f:
         json.dump(meta, f, indent=1)

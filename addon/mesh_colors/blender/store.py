@@ -1,10 +1,12 @@
 """Writing a conversion result into the blend data (main thread only).
 
 What a converted object gets:
-- image "MC <object>" (level-0 MCT, float EXR packed into the .blend, linear, premultiplied),
+- image "MC <object>" (level-0 MCT, EXR packed into the .blend, linear, premultiplied),
   "MC <object> atlas" (the mip atlas, for the viewport preview) and "MC <object> samples" (the
-  sampled mesh colors themselves, float32 RGBA, one sample per texel in storage order, packed:
-  what export packs again, so files do not depend on anything kept in memory);
+  sampled mesh colors themselves, RGBA, one sample per texel in storage order, packed: what export
+  packs again, so files do not depend on anything kept in memory). All three half float by
+  default (Settings.half_float; 32-bit float without it), lossless PIZ/ZIP EXR (io/exr.py): see
+  HALF_NOTE below;
 - UV map "MeshColors" (level-0 UVs), corner attribute "mc_u_s" (a 3D vector (u_s, 0): a 2D
   corner attribute would be a UV map), face attributes "mc_u_d", "mc_r" and "mc_block_r" (4D
   coordinates, per-face resolution of the colors, and of the block: position in level l is
@@ -38,6 +40,13 @@ def linear_colorspace_name():
         if name in items:
             return name
     return None
+
+
+# HALF_NOTE (issue 13, measured): half level 0 renders in Cycles within 1e-3 of the float
+# reference at face edges (tests/blender/test_background.py, bg_render_seams.py); half samples
+# change 0.06% of the 8-bit export's bytes by 1-2 codes (rounding flips; the seam is unchanged)
+# and chain.exr by at most one half ulp. Packed bytes of the three images, spot at density (2.63M
+# samples): 20.9 MB as 32-bit, 7.4 MB as half (PIZ both); bench/output_size.py for a 4096^2 scan.
 
 
 def float_image(name, array, half=False, data=False):
@@ -78,18 +87,19 @@ def image_pixels(img):
 SAMPLES_WIDTH = 4096  # texels per row of the samples image
 
 
-def samples_image(name, samples):
-    """The (N, 4) float32 samples as a data image: row-major from the top-left, zero padded."""
+def samples_image(name, samples, half=False):
+    """The (N, 4) float32 samples as a data image: row-major from the top-left, zero padded;
+    half: rounded to half float (what export then reads back, in this session as after a reload)."""
     n = len(samples)
     w = max(1, min(SAMPLES_WIDTH, n))
     h = max(1, -(-n // w))
     a = np.zeros((h * w, 4), np.float32)
     a[:n] = samples
-    return float_image(name, a.reshape(h, w, 4), data=True)
+    return float_image(name, a.reshape(h, w, 4), half=half, data=True)
 
 
 def read_samples(img, count):
-    """The samples stored by samples_image()."""
+    """The samples stored by samples_image() (as the image holds them: half-rounded if half)."""
     px = image_pixels(img)
     if px.shape[2] != 4 or px.shape[0] * px.shape[1] < count:
         raise ValueError("image %r does not hold %d mesh color samples" % (img.name, count))
@@ -157,7 +167,7 @@ def store_maps(obj, result, ex, settings):
     described, per_slot = [], [[] for _ in obj.material_slots]
     for m, info in zip(result.maps, ex.map_info):
         img = float_image("MC %s %s" % (obj.name, m.name), m.level0, half=settings.half_float, data=m.data)
-        smp = samples_image("MC %s %s samples" % (obj.name, m.name), m.samples)
+        smp = samples_image("MC %s %s samples" % (obj.name, m.name), m.samples, half=settings.half_float)
         smp.use_fake_user = True
         described.append({"name": m.name, "image": img.name, "samples": smp.name, "sample_count": int(len(m.samples)),
                           "data": bool(m.data), "normal_map": m.normal_map})
@@ -173,10 +183,11 @@ def store(obj, ex, result, digest, settings):
     me = obj.data
     prev = obj.get(PROP)
     prev_mats = json.loads(prev.get("converted", "[]")) if prev is not None else []
-    img = float_image("MC %s" % obj.name, result.level0, half=settings.half_float)
-    atlas = float_image("MC %s atlas" % obj.name, result.atlas)
+    half = settings.half_float
+    img = float_image("MC %s" % obj.name, result.level0, half=half)
+    atlas = float_image("MC %s atlas" % obj.name, result.atlas, half=half)
     atlas.use_fake_user = True
-    samples = samples_image("MC %s samples" % obj.name, result.samples)
+    samples = samples_image("MC %s samples" % obj.name, result.samples, half=half)
     samples.use_fake_user = True
     store_uv(me, result.uv)
     us3 = np.zeros((len(result.u_s), 3), np.float32)
@@ -213,6 +224,7 @@ def store(obj, ex, result, digest, settings):
         "atlas": atlas.name,
         "samples": samples.name,
         "sample_count": int(len(result.samples)),
+        "half_float": bool(half),
         "texture_options": json.dumps(settings.texture.as_dict()),
         "atlas_offsets": json.dumps(result.atlas_offsets),
         "level_sizes": json.dumps(result.level_sizes),

@@ -2,8 +2,9 @@
 sample per pixel at the pixel centre (filter width 0.01) into the diffuse-color pass (the base
 color itself: no lighting, no noise), compared per pixel with the mesh colors evaluated (core,
 linear filter) and with the MCT reference sampler (bilinear, base image) at the surface point
-under the pixel centre. Done for the float image the add-on
-stores and for an 8-bit sRGB PNG of the same layout (which Cycles filters in sRGB space), split
+under the pixel centre. Done for the level 0
+the add-on stores, as 32-bit float and as half float (the default), and for an 8-bit sRGB PNG of
+the same layout (which Cycles filters in sRGB space), split
 into pixels near a face edge and interior ones.
 ARGS: OUT.json MODEL.obj TEXTURE.png WORKDIR"""
 import os
@@ -38,7 +39,9 @@ def main():
     bpy.ops.wm.read_factory_settings(use_empty=True)
     obj = import_obj(model)
     obj.data.materials.append(textured_material("source", texture))
-    f = mesh_colors.convert_object(obj, resolution=3, measure_error=False)
+    # 32-bit: level 0 packed again from the stored samples is then the conversion's own, exactly
+    # (test_export_stored.py); its half-float copy is what the default (half_float) stores
+    f = mesh_colors.convert_object(obj, resolution=3, measure_error=False, half_float=False)
     RESULT["status"] = f["status"]
     mct = export.stored_texture(obj, for_files=False)  # the layout of the images in the .blend
     colors = mct.colors
@@ -106,21 +109,25 @@ def main():
     RESULT["pixels"] = int(len(rows))
     RESULT["near_edge_pixels"] = int(near.sum())
 
-    # float image (what the add-on stores), then an 8-bit sRGB PNG of the same layout
-    float_img = bpy.data.images[obj[store.PROP]["image"]]
+    # the level 0 the add-on stores as 32-bit float and as half float (the default), then an 8-bit
+    # sRGB PNG of the same layout
+    info = obj[store.PROP]
+    f32 = bpy.data.images[info["image"]]
+    f16 = store.float_image("seams half", mct.level(0), half=True)
+    RESULT["half_vs_float32_texels"] = float(np.abs(store.image_pixels(f16) - store.image_pixels(f32)).max())
     png = os.path.join(work, "base8.png")
     mct.write(png)
     img8 = bpy.data.images.load(png)
     img8.colorspace_settings.name = "sRGB"
     out = {}
-    for name, img in (("float", float_img), ("u8_srgb", img8)):
+    for name, img in (("float32", f32), ("half", f16), ("u8_srgb", img8)):
         for slot in obj.material_slots:
             for n in slot.material.node_tree.nodes:
                 if n.type == 'TEX_IMAGE':
                     n.image = img
         px = render_diffcol(scene, os.path.join(work, "diffcol_%s.exr" % name))
         got = px[jj, ii]
-        rr = ref_float if name == "float" else ref_u8
+        rr = ref_u8 if name == "u8_srgb" else ref_float
         if os.environ.get("MC_DEBUG"):
             dbg = np.zeros((SIZE, SIZE, 3), np.float32)
             dbg[jj, ii] = ref
