@@ -47,7 +47,7 @@ def test_hash_sees_every_input():
     im[0].array[0, 0, 0] ^= 1
     assert pipeline.content_hash(md, im, pipeline.default_settings(method="fit")) != h
     assert pipeline.content_hash(md, im, pipeline.default_settings(max_size=4096)) != h
-    assert pipeline.content_hash(md, im, pipeline.default_settings(half_float=True)) != h
+    assert pipeline.content_hash(md, im, pipeline.default_settings(half_float=not s.half_float)) != h
     with pytest.raises(ValueError):
         pipeline.default_settings(method="nope")
     with pytest.raises(ValueError):

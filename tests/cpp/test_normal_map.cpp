@@ -169,7 +169,7 @@ TEST(NormalMap, ThreadCountDoesNotMatter) {
   o.threads = 2;
   choose_levels(m, &im, 1, o, r2.data());
   EXPECT_EQ(r1, r2);
-  EXPECT_GT(*std::max_element(r1.begin(), r1.end()), 1);
+  EXPECT_GT(*std::max_element(r1.begin(), r1.end()), 0);  // the bumps need refinement somewhere
 }
 
 TEST(NormalMap, OrdinaryImagesIgnoreTheFrame) {

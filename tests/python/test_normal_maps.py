@@ -180,13 +180,18 @@ def test_texture_error_measures_decoded_codes():
 
 
 def test_error_target_policy_uses_the_decoded_error():
+    # The allocation (issue 13) aims the mesh's RMSE of the decoded codes at the target: measured
+    # 0.2499 for 0.25 here; the flat map on a bent grid (the interpolated normal, which the
+    # lattice holds nearly exactly: 0.107 at r = 0) needs no refinement at all.
     mesh = make_mesh(8, quads=True)
-    bumpy = mc.sample(mesh, [field_image(128)], resolution="rmse:1.0", max_r=6)
+    image = field_image(128)
+    bumpy = mc.sample(mesh, [image], method="area", resolution="rmse:0.25", max_r=6)
+    achieved = mc.texture_error(mesh, [image], bumpy).rmse
+    assert 0.7 * 0.25 <= achieved <= 1.2 * 0.25, achieved
+    assert bumpy.face_r.max() >= 2
     flat_image = mc.Image(np.tile(np.float32([0.5, 0.5, 1.0]), (128, 128, 1)), normal_map="tangent")
-    flat = mc.sample(mesh, [flat_image], resolution="rmse:1.0", max_r=6)
-    assert bumpy.face_r.max() >= 3
-    # A flat map on a bent grid: the interpolated normal, which the lattice holds nearly exactly.
-    assert flat.face_r.max() <= 2
+    flat = mc.sample(mesh, [flat_image], method="area", resolution="rmse:0.25", max_r=6)
+    assert flat.face_r.max() == 0
 
 
 @pytest.mark.parametrize("method", ["point", "area", "fit"])
