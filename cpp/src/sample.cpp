@@ -24,12 +24,22 @@ void clamp_to_source_range(SampleContext& ctx, SampleStats& stats) {
     if (im.wrap_u == Wrap::Clip || im.wrap_v == Wrap::Clip)  // black outside (alpha 0 or 1)
       for (int c = 0; c < (im.has_alpha ? 4 : 3); ++c) lo[c] = std::min(lo[c], 0.0f);
   }
+  // Per chunk counts, summed in chunk order: the same total whatever the thread count.
+  const size_t N = ctx.colors.sample_count(), grain = 16384;
+  std::vector<size_t> counts((N + grain - 1) / grain, 0);
+  float* colors = ctx.colors.colors.data();
+  parallel_for(N, grain, ctx.threads, [&](size_t begin, size_t end) {
+    size_t n = 0;
+    for (float* x = colors + 4 * begin, *stop = colors + 4 * end; x < stop; x += 4)
+      for (int c = 0; c < 4; ++c) {
+        const float w = x[c] > lo[c] ? (x[c] < hi[c] ? x[c] : hi[c]) : lo[c];  // NaN -> lo
+        n += w != x[c];
+        x[c] = w;
+      }
+    counts[begin / grain] = n;
+  });
   size_t clamped = 0;
-  for (float* x = ctx.colors.colors.data(), *end = x + ctx.colors.colors.size(); x < end; x += 4)
-    for (int c = 0; c < 4; ++c) {
-      const float w = std::isnan(x[c]) ? lo[c] : std::clamp(x[c], lo[c], hi[c]);
-      if (w != x[c]) ++clamped, x[c] = w;
-    }
+  for (size_t n : counts) clamped += n;
   stats.clamped = clamped;
 }
 
@@ -62,7 +72,10 @@ MeshColors run(const Mesh& mesh, const Image* images, size_t image_count, const 
   MeshColors colors = allocate_colors(mesh, face_r, options.max_bytes);
   SampleContext ctx{mesh, images, options, colors, slot_offsets(mesh, colors), {}, progress, options.threads};
   ctx.weight_scale = weight_scale(mesh, images, options.weighting);
-  ctx.gather = build_boundary_gather(mesh, colors, ctx.offsets, options.threads);
+  // Point and area work on compact boundary slots (boundary_slots.cpp); the full slot arrays'
+  // gather map is built for the methods that still use it.
+  if (options.method == Method::Fit || options.method == Method::Average)
+    ctx.gather = build_boundary_gather(mesh, colors, ctx.offsets, options.threads);
   progress.report(0, 1);
   progress.check();
   SampleStats stats;

@@ -12,11 +12,100 @@
 // quadrature rule. It keeps the average's anti-aliasing (detail between the samples enters
 // through the residual) and beats point at every r on spot.
 #include <algorithm>
+#include <memory>
 
 #include "sampling.h"
 #include "texel_fetch.h"
 
 namespace meshcolors {
+
+namespace {
+
+// integrate_face's residual integrals on a triangle whose footprint lies inside the image
+// (face_inside): the same points, weights and sums as for_each_quadrature_point's triangle walk
+// with fetch_bilinear, in a straight loop per cell (the three slots' values and sums held in
+// locals, each cell's sums added to its slots once). Returns false, doing nothing, for a face
+// that is not inside.
+bool residual_triangle_inside(const Mesh& mesh, size_t f, uint32_t S, const Image& image, const SampleOptions& options,
+                              const TexelFrame& frame, const std::vector<QuadPoint>& rule, const float* base,
+                              float* num, float* den, double weight_scale) {
+  glm::vec2 c[3];
+  for (uint32_t k = 0; k < 3; ++k) {
+    const float* t = mesh.uv(mesh.corner(f, k));
+    frame.local(image, t[0], t[1], &c[k].x, &c[k].y);
+  }
+  const glm::vec2 lo = glm::min(glm::min(c[0], c[1]), c[2]), hi = glm::max(glm::max(c[0], c[1]), c[2]);
+  if (!face_inside(image, frame, lo.x, lo.y, hi.x, hi.y)) return false;
+  const int64_t origin = frame.y0 * image.width + frame.x0;
+  const float* texels = image.texels;
+  const int64_t width = image.width;
+  const glm::vec2 t0 = c[0], t1 = c[1] - c[0], t2 = c[2] - c[0];
+  const float invS = 1.0f / float(S);
+  const double cell_area =
+      std::max(weight_scale * area_element(mesh, f, 0, 0, options.weighting, image) / (2.0 * S * S), 1e-30);
+  const size_t Q = rule.size();
+  if (Q == 1) {
+    // The centroid rule (every cell at most a texel across: the density policy's case): the
+    // hat values and the weight are the same for every cell, so only the tap and the slot
+    // values change per cell (230 -> ~80 instructions per cell on spot).
+    const QuadPoint q = rule[0];
+    const float phi0 = 1 - q.s - q.t, phi1 = q.s, phi2 = q.t;
+    const float wf = float(cell_area * q.w), w0 = wf * phi0, w1 = wf * phi1, w2 = wf * phi2;
+    auto cell = [&](uint64_t s0, uint64_t s1, uint64_t s2, float ci, float cj, float sign) {
+      const glm::vec2 o = t0 + (ci * invS) * t1 + (cj * invS) * t2;
+      const glm::vec2 x = o + q.s * (sign * t1) + q.t * (sign * t2);
+      const f4 v = ((fetch_inside4(texels, width, origin, x.x, x.y) - phi0 * load4(base + 4 * s0)) -
+                    phi1 * load4(base + 4 * s1)) - phi2 * load4(base + 4 * s2);
+      store4(num + 4 * s0, load4(num + 4 * s0) + w0 * v);
+      store4(num + 4 * s1, load4(num + 4 * s1) + w1 * v);
+      store4(num + 4 * s2, load4(num + 4 * s2) + w2 * v);
+      den[s0] += w0, den[s1] += w1, den[s2] += w2;
+    };
+    for (uint32_t j = 0; j < S; ++j) {
+      const uint64_t row = slot_index(3, S, 0, j), next = slot_index(3, S, 0, j + 1);
+      for (uint32_t i = 0; i + j < S; ++i) {
+        cell(row + i, row + i + 1, next + i, float(i), float(j), invS);
+        if (i + j + 2 <= S) cell(next + i + 1, next + i, row + i + 1, float(i + 1), float(j + 1), -invS);
+      }
+    }
+    return true;
+  }
+  for (uint32_t j = 0; j < S; ++j) {
+    const uint64_t row = slot_index(3, S, 0, j), next = slot_index(3, S, 0, j + 1);
+    for (uint32_t i = 0; i + j < S; ++i) {
+      for (int inverted = 0; inverted < 2; ++inverted) {
+        if (inverted && i + j + 2 > S) continue;
+        uint64_t sl[3];
+        if (!inverted) sl[0] = row + i, sl[1] = row + i + 1, sl[2] = next + i;
+        else sl[0] = next + i + 1, sl[1] = next + i, sl[2] = row + i + 1;
+        const float ci = inverted ? float(i + 1) : float(i), cj = inverted ? float(j + 1) : float(j);
+        const float sign = inverted ? -invS : invS;
+        const glm::vec2 o = t0 + (ci * invS) * t1 + (cj * invS) * t2;
+        const glm::vec2 a = sign * t1, b = sign * t2;
+        const f4 B0 = load4(base + 4 * sl[0]), B1 = load4(base + 4 * sl[1]), B2 = load4(base + 4 * sl[2]);
+        f4 acc0 = {0, 0, 0, 0}, acc1 = acc0, acc2 = acc0;
+        float d[3] = {0, 0, 0};
+        for (size_t q = 0; q < Q; ++q) {
+          const QuadPoint& p = rule[q];
+          const glm::vec2 x = o + p.s * a + p.t * b;
+          const float phi0 = 1 - p.s - p.t, phi1 = p.s, phi2 = p.t;
+          const f4 v = ((fetch_inside4(texels, width, origin, x.x, x.y) - phi0 * B0) - phi1 * B1) - phi2 * B2;
+          const float wf = float(cell_area * p.w);
+          const float w0 = wf * phi0, w1 = wf * phi1, w2 = wf * phi2;
+          acc0 += w0 * v, acc1 += w1 * v, acc2 += w2 * v;
+          d[0] += w0, d[1] += w1, d[2] += w2;
+        }
+        store4(num + 4 * sl[0], load4(num + 4 * sl[0]) + acc0);
+        store4(num + 4 * sl[1], load4(num + 4 * sl[1]) + acc1);
+        store4(num + 4 * sl[2], load4(num + 4 * sl[2]) + acc2);
+        den[sl[0]] += d[0], den[sl[1]] += d[1], den[sl[2]] += d[2];
+      }
+    }
+  }
+  return true;
+}
+
+}  // namespace
 
 void integrate_face(const Mesh& mesh, size_t f, uint32_t S, const Image& image, const SampleOptions& options,
                     const float* base, float* num, float* den, double weight_scale) {
@@ -28,6 +117,9 @@ void integrate_face(const Mesh& mesh, size_t f, uint32_t S, const Image& image, 
   const QuadratureRule rule = face_rule(mesh, f, S, image, options, base == nullptr);
   const float* t0 = mesh.uv(mesh.corner(f, 0));
   const TexelFrame frame = texel_frame(image, t0[0], t0[1]);
+  if (size == 3 && base && residual_triangle_inside(mesh, f, S, image, options, frame, *rule.points, base, num, den,
+                                                   weight_scale))
+    return;
   float c[4];
   for_each_quadrature_point(mesh, f, S, *rule.points, options.weighting, image, frame,
                             [&](const uint64_t* slots, const float* phi, int count, double w, float lx, float ly) {
@@ -64,18 +156,88 @@ void hat_integrals(SampleContext& ctx, const float* base_slots, std::vector<floa
 }
 
 std::vector<float> sample_area(SampleContext& ctx, std::vector<float>* residual, std::vector<float>* mass_out) {
+  // One pass over the faces after the point pass: each face reads its slots' point values (its
+  // interior samples and the seam's), integrates the residual, and updates its interior samples
+  // in place (they belong to it alone; fit gets them as residual and mass instead); the boundary
+  // slots' integrals go to the compact boundary buffer and are gathered per seam sample after.
   sample_point(ctx);
-  std::vector<float> point_slots(4 * ctx.slot_total());
-  scatter_to_slots(ctx.mesh, ctx.colors, ctx.offsets, ctx.colors.colors.data(), point_slots.data(), ctx.threads);
+  const Mesh& mesh = ctx.mesh;
+  MeshColors& colors = ctx.colors;
+  const size_t F = mesh.face_count(), N = colors.sample_count();
+  const uint64_t NB = colors.face_base();
+  std::vector<float> point;
+  const bool fit = residual || mass_out;
+  if (fit) point = colors.colors;
   std::vector<float> r, mass;
-  hat_integrals(ctx, point_slots.data(), r, mass);
-  std::vector<float> point = ctx.colors.colors;
-  float* c = ctx.colors.colors.data();
-  for (size_t s = 0; s < mass.size(); ++s)
-    if (mass[s] > 0)
-      for (int ch = 0; ch < 4; ++ch) c[4 * s + ch] += r[4 * s + ch] / mass[s];
-  if (residual) *residual = std::move(r);
-  if (mass_out) *mass_out = std::move(mass);
+  if (fit) r.assign(4 * N, 0.0f), mass.assign(N, 0.0f);
+  const std::vector<uint64_t> first = boundary_offsets(mesh, colors);
+  std::unique_ptr<float[]> bnum(new float[4 * first.back() + 4]), bden(new float[first.back() + 1]);
+  float* c = colors.colors.data();
+  ctx.progress.phase(0.0, 1.0);
+  parallel_for(F, 16, ctx.threads, [&](size_t begin, size_t end) {
+    std::vector<float> base, num, den;
+    for (size_t f = begin; f < end; ++f) {
+      const uint32_t size = mesh.face_size(f), S = level_segments(colors.face_r[f]);
+      const uint64_t n_slots = slot_count(size, S), interior = NB + colors.face_first[f];
+      if (base.size() < 4 * n_slots) base.resize(4 * n_slots), num.resize(4 * n_slots), den.resize(n_slots);
+      // The face's slot values: interior samples copied, boundary ones through the seam's refs.
+      const float* src = c + 4 * interior;
+      for (uint32_t j = 0, slot = 0; j <= S; ++j) {
+        const uint32_t row = size == 3 ? S - j : S;
+        for (uint32_t i = 0; i <= row; ++i, ++slot) {
+          float* out = base.data() + 4 * size_t(slot);
+          if (j != 0 && j != S && i != 0 && i != row) {
+            for (int ch = 0; ch < 4; ++ch) out[ch] = src[ch];
+            src += 4;
+          } else {
+            slot_value(mesh, colors, c, f, i, j, out);
+          }
+        }
+      }
+      integrate_face(mesh, f, S, ctx.images[mesh.face_image[f]], ctx.options, base.data(), num.data(), den.data(),
+                     ctx.weight_scale);
+      float* bn = bnum.get() + 4 * first[f];
+      float* bd = bden.get() + first[f];
+      float* dst = c + 4 * interior;
+      for (uint32_t j = 0, slot = 0; j <= S; ++j) {
+        const uint32_t row = size == 3 ? S - j : S;
+        for (uint32_t i = 0; i <= row; ++i, ++slot) {
+          const float* n = num.data() + 4 * size_t(slot);
+          if (j != 0 && j != S && i != 0 && i != row) {
+            if (fit) {
+              const size_t s = size_t(dst - c) / 4;
+              for (int ch = 0; ch < 4; ++ch) r[4 * s + ch] = n[ch];
+              mass[s] = den[slot];
+            } else if (den[slot] > 0) {
+              for (int ch = 0; ch < 4; ++ch) dst[ch] += n[ch] / den[slot];
+            }
+            dst += 4;
+          } else {
+            const int64_t b = boundary_slot(size, S, i, j);
+            for (int ch = 0; ch < 4; ++ch) bn[4 * b + ch] = n[ch];
+            bd[b] = den[slot];
+          }
+        }
+      }
+    }
+  }, &ctx.progress);
+  ctx.progress.check();
+  // The seam samples: r and mass over [0, NB), then the same Jacobi step as the interior's.
+  std::vector<float> seam_r(fit ? 0 : 4 * NB), seam_mass(fit ? 0 : NB);
+  float* rn = fit ? r.data() : seam_r.data();
+  float* rm = fit ? mass.data() : seam_mass.data();
+  gather_boundary_slots(mesh, colors, first, bnum.get(), bden.get(), rn, rm, ctx.threads);
+  if (!fit) {
+    for (uint64_t s = 0; s < NB; ++s)
+      if (rm[s] > 0)
+        for (int ch = 0; ch < 4; ++ch) c[4 * s + ch] += rn[4 * s + ch] / rm[s];
+  } else {
+    for (size_t s = 0; s < N; ++s)
+      if (mass[s] > 0)
+        for (int ch = 0; ch < 4; ++ch) c[4 * s + ch] += r[4 * s + ch] / mass[s];
+    if (residual) *residual = std::move(r);
+    if (mass_out) *mass_out = std::move(mass);
+  }
   return point;
 }
 

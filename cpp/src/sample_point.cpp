@@ -1,5 +1,10 @@
 // The point sampler (SPEC 4): one bilinear tap of the source at each sample's UV in each face
 // that holds it; a sample with several UV images (on a seam, at a vertex) averages its taps.
+// Interior taps go straight into the storage, boundary taps into the compact boundary slots
+// (boundary_slots.cpp), then averaged per vertex and edge sample: no full slot array, no gather
+// map (spot at density, 1 thread: 982 M -> see bench/kernels.py for the measured figures).
+#include <memory>
+
 #include "sampling.h"
 #include "texel_fetch.h"
 
@@ -8,13 +13,17 @@ namespace meshcolors {
 void sample_point(SampleContext& ctx) {
   const Mesh& mesh = ctx.mesh;
   const size_t F = mesh.face_count();
-  std::vector<float> taps(4 * ctx.slot_total()), ones(ctx.slot_total(), 1.0f);
+  const std::vector<uint64_t> first = boundary_offsets(mesh, ctx.colors);
+  // Every boundary slot is written below before it is read: no need to zero it.
+  std::unique_ptr<float[]> boundary(new float[4 * first.back() + 4]);
+  float* interior_base = ctx.colors.colors.data() + 4 * ctx.colors.face_base();
   ctx.progress.phase(0.0, 1.0);
   parallel_for(F, 64, ctx.threads, [&](size_t begin, size_t end) {
     for (size_t f = begin; f < end; ++f) {
       const uint32_t size = mesh.face_size(f), S = level_segments(ctx.colors.face_r[f]);
       const Image& image = ctx.images[mesh.face_image[f]];
-      float* out = taps.data() + 4 * ctx.offsets[f];
+      float* interior = interior_base + 4 * ctx.colors.face_first[f];
+      float* bnd = boundary.get() + 4 * first[f];
       const float* t0 = mesh.uv(mesh.corner(f, 0));
       const TexelFrame frame = texel_frame(image, t0[0], t0[1]);
       glm::vec2 c[4];
@@ -22,25 +31,35 @@ void sample_point(SampleContext& ctx) {
         const float* t = mesh.uv(mesh.corner(f, k));
         frame.local(image, t[0], t[1], &c[k].x, &c[k].y);
       }
+      glm::vec2 lo = c[0], hi = c[0];
+      for (uint32_t k = 1; k < size; ++k) lo = glm::min(lo, c[k]), hi = glm::max(hi, c[k]);
       const float invS = 1.0f / float(S);
-      for (uint32_t j = 0; j <= S; ++j)
-        for (uint32_t i = 0; i <= (size == 3 ? S - j : S); ++i, out += 4) {
-          const float x = float(i) * invS, y = float(j) * invS;
-          const glm::vec2 p = size == 3 ? c[0] + x * (c[1] - c[0]) + y * (c[2] - c[0])
-                                        : (1 - x) * (1 - y) * c[0] + x * (1 - y) * c[1] + x * y * c[2] + (1 - x) * y * c[3];
-          fetch_bilinear(image, frame, p.x, p.y, out);
+      // The lattice walk, with the tap chosen once per face (no wrap tests inside the image).
+      auto walk = [&](auto&& fetch) {
+        for (uint32_t j = 0; j <= S; ++j) {
+          const uint32_t row = size == 3 ? S - j : S;
+          const bool edge_row = j == 0 || j == S;
+          for (uint32_t i = 0; i <= row; ++i) {
+            const float x = float(i) * invS, y = float(j) * invS;
+            const glm::vec2 p = size == 3 ? c[0] + x * (c[1] - c[0]) + y * (c[2] - c[0])
+                                          : (1 - x) * (1 - y) * c[0] + x * (1 - y) * c[1] + x * y * c[2] + (1 - x) * y * c[3];
+            float* out;
+            if (!edge_row && i != 0 && i != row) out = interior, interior += 4;
+            else out = bnd + 4 * boundary_slot(size, S, i, j);
+            fetch(p.x, p.y, out);
+          }
         }
+      };
+      if (face_inside(image, frame, lo.x, lo.y, hi.x, hi.y)) {
+        const int64_t origin = frame.y0 * image.width + frame.x0;
+        walk([&](float x, float y, float* out) { fetch_inside(image.texels, image.width, origin, x, y, out); });
+      } else {
+        walk([&](float x, float y, float* out) { fetch_bilinear(image, frame, x, y, out); });
+      }
     }
   }, &ctx.progress);
   ctx.progress.check();
-  const size_t N = ctx.colors.sample_count();
-  std::vector<float> count(N);
-  // Only slots that sit exactly on a stored sample count as its taps.
-  gather_from_slots(mesh, ctx.colors, ctx.offsets, ctx.gather, taps.data(), ctx.colors.colors.data(), ctx.threads, 4, true);
-  gather_from_slots(mesh, ctx.colors, ctx.offsets, ctx.gather, ones.data(), count.data(), ctx.threads, 1, true);
-  for (size_t s = 0; s < N; ++s)
-    if (count[s] > 0)
-      for (int c = 0; c < 4; ++c) ctx.colors.colors[4 * s + c] /= count[s];
+  average_coincident_slots(mesh, ctx.colors, first, boundary.get(), ctx.threads);
 }
 
 }  // namespace meshcolors

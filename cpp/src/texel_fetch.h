@@ -7,6 +7,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 
 #include "srgb.h"
 
@@ -37,8 +38,9 @@ inline TexelFrame texel_frame(const Image& im, double u, double v) {
 inline void fetch_bilinear(const Image& im, const TexelFrame& frame, float lx, float ly, float out[4]) {
   // Offsets past 2^30 texels (a face spanning more than that in UV, where float holds no texel
   // precision anyway) are clamped, so the int conversion below stays defined (also for NaN).
-  lx = std::fmin(std::fmax(lx, -0x1p30f), 0x1p30f);
-  ly = std::fmin(std::fmax(ly, -0x1p30f), 0x1p30f);
+  // (Comparisons, not fmin/fmax: those are libm calls here, 20 instructions of a ~190 tap.)
+  lx = lx > -0x1p30f ? (lx < 0x1p30f ? lx : 0x1p30f) : -0x1p30f;  // NaN -> -2^30
+  ly = ly > -0x1p30f ? (ly < 0x1p30f ? ly : 0x1p30f) : -0x1p30f;
   int ix = int(lx), iy = int(ly);
   ix -= lx < float(ix);  // floor without a libm call
   iy -= ly < float(iy);
@@ -67,6 +69,54 @@ inline void fetch_bilinear(const Image& im, const TexelFrame& frame, float lx, f
     const float bottom = c[k] + fx * (d[k] - c[k]);
     out[k] = top + fy * (bottom - top);
   }
+}
+
+// The fast path of a face (issue 13): a Linear image without an encoded copy, and every point of
+// the face (its local corners' bounding box, lo and hi, in `frame`) a margin inside the texel
+// centres' square [0, width - 1] x [0, height - 1], so no tap needs a wrap or a clip. Taps of
+// such a face may use fetch_inside. The margin (1/64 texel) is far above the rounding of points
+// interpolated between the corners (faces are at most 65536 texels across here).
+inline bool face_inside(const Image& im, const TexelFrame& frame, float lo_x, float lo_y, float hi_x, float hi_y) {
+  if (im.interpolation != Interpolation::Linear || im.encoded != nullptr) return false;
+  constexpr double margin = 1.0 / 64;
+  return double(lo_x) + double(frame.x0) >= margin && double(lo_y) + double(frame.y0) >= margin &&
+         double(hi_x) + double(frame.x0) <= im.width - 1 - margin &&
+         double(hi_y) + double(frame.y0) <= im.height - 1 - margin;
+}
+
+// Four channels as one value: GCC/Clang vector extensions (SSE registers on x86-64, NEON on
+// arm64). The kernels below were scalar and spilled without them (189 instructions per
+// quadrature point on spot; see bench/kernels.py). Element-wise IEEE float, no contraction
+// without an FMA target, so the results equal the scalar formulas.
+#if defined(__GNUC__)
+typedef float f4 __attribute__((vector_size(16)));
+#else
+#error "meshcolors' kernels use GCC/Clang vector extensions (texel_fetch.h)"
+#endif
+inline f4 load4(const float* p) {
+  f4 v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+inline void store4(float* p, f4 v) { std::memcpy(p, &v, sizeof v); }
+
+// fetch_bilinear for a face that face_inside accepted: no clamp, wrap or filter test per tap.
+// `origin` is the texel index of the frame's origin, frame.y0 * width + frame.x0 (the taps'
+// texel indices are origin + iy * width + ix, all inside the image). Same values as
+// fetch_bilinear.
+inline f4 fetch_inside4(const float* texels, int64_t width, int64_t origin, float lx, float ly) {
+  int ix = int(lx), iy = int(ly);
+  ix -= lx < float(ix);
+  iy -= ly < float(iy);
+  const float fx = lx - float(ix), fy = ly - float(iy);
+  const float* a = texels + 4 * (origin + int64_t(iy) * width + ix);
+  const float* c = a + 4 * width;
+  const f4 A = load4(a), B = load4(a + 4), C = load4(c), D = load4(c + 4);
+  const f4 top = A + fx * (B - A), bottom = C + fx * (D - C);
+  return top + fy * (bottom - top);
+}
+inline void fetch_inside(const float* texels, int64_t width, int64_t origin, float lx, float ly, float* out) {
+  store4(out, fetch_inside4(texels, width, origin, lx, ly));
 }
 
 }  // namespace meshcolors
