@@ -23,17 +23,6 @@ std::vector<uint64_t> boundary_offsets(const Mesh& mesh, const MeshColors& color
 
 namespace {
 
-// Lattice coordinates of position `pos` along face edge k (lattice.cpp's edge_lattice).
-inline void edge_point(uint32_t size, uint32_t S, uint32_t k, uint32_t pos, uint32_t* i, uint32_t* j) {
-  if (size == 3) {
-    const uint32_t c[3][2] = {{pos, 0}, {S - pos, pos}, {0, S - pos}};
-    *i = c[k][0], *j = c[k][1];
-  } else {
-    const uint32_t c[4][2] = {{pos, 0}, {S, pos}, {S - pos, S}, {0, S - pos}};
-    *i = c[k][0], *j = c[k][1];
-  }
-}
-
 // The stored sample(s) behind boundary slot (k, pos) of face f (sample_ref on its lattice point).
 inline SampleRef boundary_ref(const Mesh& mesh, const MeshColors& colors, size_t f, uint32_t S, uint32_t k, uint32_t pos) {
   uint32_t i, j;

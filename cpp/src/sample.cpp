@@ -5,6 +5,7 @@
 #include <string>
 
 #include "sampling.h"
+#include "texel_fetch.h"
 
 namespace meshcolors {
 
@@ -29,13 +30,15 @@ void clamp_to_source_range(SampleContext& ctx, SampleStats& stats) {
   std::vector<size_t> counts((N + grain - 1) / grain, 0);
   float* colors = ctx.colors.colors.data();
   parallel_for(N, grain, ctx.threads, [&](size_t begin, size_t end) {
-    size_t n = 0;
-    for (float* x = colors + 4 * begin, *stop = colors + 4 * end; x < stop; x += 4)
-      for (int c = 0; c < 4; ++c) {
-        const float w = x[c] > lo[c] ? (x[c] < hi[c] ? x[c] : hi[c]) : lo[c];  // NaN -> lo
-        n += w != x[c];
-        x[c] = w;
-      }
+    typedef int i4 __attribute__((vector_size(16)));
+    const f4 L = load4(lo), H = load4(hi);
+    i4 changed = {0, 0, 0, 0};
+    for (float* x = colors + 4 * begin, *stop = colors + 4 * end; x < stop; x += 4) {
+      const f4 v = load4(x), w = v > L ? (v < H ? v : H) : L;  // NaN -> lo
+      changed -= w != v;  // -1 where it changed (NaN included)
+      store4(x, w);
+    }
+    const size_t n = size_t(changed[0]) + size_t(changed[1]) + size_t(changed[2]) + size_t(changed[3]);
     counts[begin / grain] = n;
   });
   size_t clamped = 0;

@@ -180,45 +180,46 @@ std::vector<float> sample_area(SampleContext& ctx, std::vector<float>* residual,
       const uint32_t size = mesh.face_size(f), S = level_segments(colors.face_r[f]);
       const uint64_t n_slots = slot_count(size, S), interior = NB + colors.face_first[f];
       if (base.size() < 4 * n_slots) base.resize(4 * n_slots), num.resize(4 * n_slots), den.resize(n_slots);
-      // The face's slot values: interior samples copied, boundary ones through the seam's refs.
+      // The face's slot values: interior samples copied, boundary ones as slot_value gives them.
       const float* src = c + 4 * interior;
-      for (uint32_t j = 0, slot = 0; j <= S; ++j) {
+      for (uint32_t j = 1; j + 1 <= S; ++j) {
         const uint32_t row = size == 3 ? S - j : S;
-        for (uint32_t i = 0; i <= row; ++i, ++slot) {
-          float* out = base.data() + 4 * size_t(slot);
-          if (j != 0 && j != S && i != 0 && i != row) {
-            for (int ch = 0; ch < 4; ++ch) out[ch] = src[ch];
-            src += 4;
-          } else {
-            slot_value(mesh, colors, c, f, i, j, out);
-          }
-        }
+        float* out = base.data() + 4 * slot_index(size, S, 1, j);
+        for (uint32_t i = 1; i < row; ++i, src += 4, out += 4) std::copy(src, src + 4, out);
       }
+      boundary_values(mesh, colors, f, c, [&](uint32_t k, uint32_t pos, const float* v) {
+        uint32_t i, j;
+        edge_point(size, S, k, pos, &i, &j);
+        std::copy(v, v + 4, base.data() + 4 * slot_index(size, S, i, j));
+      });
       integrate_face(mesh, f, S, ctx.images[mesh.face_image[f]], ctx.options, base.data(), num.data(), den.data(),
                      ctx.weight_scale);
       float* bn = bnum.get() + 4 * first[f];
       float* bd = bden.get() + first[f];
       float* dst = c + 4 * interior;
-      for (uint32_t j = 0, slot = 0; j <= S; ++j) {
+      for (uint32_t j = 1; j + 1 <= S; ++j) {
         const uint32_t row = size == 3 ? S - j : S;
-        for (uint32_t i = 0; i <= row; ++i, ++slot) {
-          const float* n = num.data() + 4 * size_t(slot);
-          if (j != 0 && j != S && i != 0 && i != row) {
-            if (fit) {
-              const size_t s = size_t(dst - c) / 4;
-              for (int ch = 0; ch < 4; ++ch) r[4 * s + ch] = n[ch];
-              mass[s] = den[slot];
-            } else if (den[slot] > 0) {
-              for (int ch = 0; ch < 4; ++ch) dst[ch] += n[ch] / den[slot];
-            }
-            dst += 4;
-          } else {
-            const int64_t b = boundary_slot(size, S, i, j);
-            for (int ch = 0; ch < 4; ++ch) bn[4 * b + ch] = n[ch];
-            bd[b] = den[slot];
+        const uint64_t slot0 = slot_index(size, S, 1, j);
+        for (uint32_t i = 1; i < row; ++i, dst += 4) {
+          const uint64_t slot = slot0 + (i - 1);
+          const float* n = num.data() + 4 * slot;
+          if (fit) {
+            const size_t s = size_t(dst - c) / 4;
+            for (int ch = 0; ch < 4; ++ch) r[4 * s + ch] = n[ch];
+            mass[s] = den[slot];
+          } else if (den[slot] > 0) {
+            for (int ch = 0; ch < 4; ++ch) dst[ch] += n[ch] / den[slot];
           }
         }
       }
+      for (uint32_t k = 0; k < size; ++k)
+        for (uint32_t pos = 0; pos < S; ++pos) {
+          uint32_t i, j;
+          edge_point(size, S, k, pos, &i, &j);
+          const uint64_t slot = slot_index(size, S, i, j), b = uint64_t(k) * S + pos;
+          std::copy(num.data() + 4 * slot, num.data() + 4 * slot + 4, bn + 4 * b);
+          bd[b] = den[slot];
+        }
     }
   }, &ctx.progress);
   ctx.progress.check();

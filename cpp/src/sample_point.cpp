@@ -36,18 +36,21 @@ void sample_point(SampleContext& ctx) {
       const float invS = 1.0f / float(S);
       // The lattice walk, with the tap chosen once per face (no wrap tests inside the image).
       auto walk = [&](auto&& fetch) {
+        auto tap = [&](uint32_t i, uint32_t j, float* out) {
+          const float x = float(i) * invS, y = float(j) * invS;
+          const glm::vec2 p = size == 3 ? c[0] + x * (c[1] - c[0]) + y * (c[2] - c[0])
+                                        : (1 - x) * (1 - y) * c[0] + x * (1 - y) * c[1] + x * y * c[2] + (1 - x) * y * c[3];
+          fetch(p.x, p.y, out);
+        };
         for (uint32_t j = 0; j <= S; ++j) {
           const uint32_t row = size == 3 ? S - j : S;
-          const bool edge_row = j == 0 || j == S;
-          for (uint32_t i = 0; i <= row; ++i) {
-            const float x = float(i) * invS, y = float(j) * invS;
-            const glm::vec2 p = size == 3 ? c[0] + x * (c[1] - c[0]) + y * (c[2] - c[0])
-                                          : (1 - x) * (1 - y) * c[0] + x * (1 - y) * c[1] + x * y * c[2] + (1 - x) * y * c[3];
-            float* out;
-            if (!edge_row && i != 0 && i != row) out = interior, interior += 4;
-            else out = bnd + 4 * boundary_slot(size, S, i, j);
-            fetch(p.x, p.y, out);
+          if (j == 0 || j == S) {
+            for (uint32_t i = 0; i <= row; ++i) tap(i, j, bnd + 4 * boundary_slot(size, S, i, j));
+            continue;
           }
+          tap(0, j, bnd + 4 * boundary_slot(size, S, 0, j));
+          for (uint32_t i = 1; i < row; ++i, interior += 4) tap(i, j, interior);
+          tap(row, j, bnd + 4 * boundary_slot(size, S, row, j));
         }
       };
       if (face_inside(image, frame, lo.x, lo.y, hi.x, hi.y)) {

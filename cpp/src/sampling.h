@@ -51,6 +51,45 @@ inline int64_t boundary_slot(uint32_t size, uint32_t S, uint32_t i, uint32_t j) 
   if (i == 0) return 3 * int64_t(S) + (S - j);
   return -1;
 }
+// Lattice coordinates of position pos along face edge k.
+inline void edge_point(uint32_t size, uint32_t S, uint32_t k, uint32_t pos, uint32_t* i, uint32_t* j) {
+  if (size == 3) {
+    const uint32_t c[3][2] = {{pos, 0}, {S - pos, pos}, {0, S - pos}};
+    *i = c[k][0], *j = c[k][1];
+  } else {
+    const uint32_t c[4][2] = {{pos, 0}, {S, pos}, {S - pos, S}, {0, S - pos}};
+    *i = c[k][0], *j = c[k][1];
+  }
+}
+// Calls visit(k, pos, value4) for every boundary slot of face f (edge k, pos in [0, S)) with the
+// value slot_value gives it from `samples` (4 floats per stored sample), the same arithmetic,
+// but with the edge's lookups done once per edge instead of per slot.
+template <class Visit>
+void boundary_values(const Mesh& mesh, const MeshColors& colors, size_t f, const float* samples, const Visit& visit) {
+  const uint32_t size = mesh.face_size(f), S = level_segments(colors.face_r[f]);
+  for (uint32_t k = 0; k < size; ++k) {
+    const uint32_t p = mesh.vertex(f, k), e = mesh.face_edges[mesh.face_first[f] + k];
+    const uint32_t a = mesh.edge_vertices[2 * e], b = mesh.edge_vertices[2 * e + 1];
+    const uint32_t Se = level_segments(colors.edge_r[e]), ratio = S / Se;
+    const float* edge = samples + 4 * (colors.edge_base() + colors.edge_first[e]);
+    auto at = [&](uint32_t t) { return t == 0 ? samples + 4 * size_t(a) : t == Se ? samples + 4 * size_t(b) : edge + 4 * size_t(t - 1); };
+    visit(k, 0, samples + 4 * size_t(p));
+    for (uint32_t pos = 1; pos < S; ++pos) {
+      const uint32_t x = p == a ? pos : S - pos, t = x / ratio, rem = x % ratio;
+      float v[4];
+      if (rem == 0) {
+        const float* s0 = at(t);
+        for (int ch = 0; ch < 4; ++ch) v[ch] = 0.0f + 1.0f * s0[ch];
+      } else {
+        const float w = float(rem) / float(ratio), w0 = 1 - w;
+        const float *s0 = at(t), *s1 = at(t + 1);
+        for (int ch = 0; ch < 4; ++ch) v[ch] = (0.0f + w0 * s0[ch]) + w * s1[ch];
+      }
+      visit(k, pos, v);
+    }
+  }
+}
+
 // Point: every vertex and edge sample of colors = the mean of the boundary slots (4 floats each)
 // that sit exactly on it.
 void average_coincident_slots(const Mesh& mesh, MeshColors& colors, const std::vector<uint64_t>& first,
