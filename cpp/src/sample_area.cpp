@@ -51,22 +51,52 @@ bool residual_triangle_inside(const Mesh& mesh, size_t f, uint32_t S, const Imag
     const QuadPoint q = rule[0];
     const float phi0 = 1 - q.s - q.t, phi1 = q.s, phi2 = q.t;
     const float wf = float(cell_area * q.w), w0 = wf * phi0, w1 = wf * phi1, w2 = wf * phi2;
-    auto cell = [&](uint64_t s0, uint64_t s1, uint64_t s2, float ci, float cj, float sign) {
-      const glm::vec2 o = t0 + (ci * invS) * t1 + (cj * invS) * t2;
-      const glm::vec2 x = o + q.s * (sign * t1) + q.t * (sign * t2);
-      const f4 v = ((fetch_inside4(texels, width, origin, x.x, x.y) - phi0 * load4(base + 4 * s0)) -
-                    phi1 * load4(base + 4 * s1)) - phi2 * load4(base + 4 * s2);
-      store4(num + 4 * s0, load4(num + 4 * s0) + w0 * v);
-      store4(num + 4 * s1, load4(num + 4 * s1) + w1 * v);
-      store4(num + 4 * s2, load4(num + 4 * s2) + w2 * v);
-      den[s0] += w0, den[s1] += w1, den[s2] += w2;
-    };
+    // Row j of cells: up-cell i has slots (B_i, B_i+1, T_i), the inverted cell i (T_i+1, T_i,
+    // B_i+1), with B the slots of row j and T those of row j + 1. Walking i, each slot's sums
+    // stay in registers until its last cell in the row (B_i after up-cell i, T_i after down-cell
+    // i) and each slot value is loaded once. At the centroid every hat is 1/3 (the third one
+    // 1 - 2/3 in float, 3e-8 off, far below the exactness tests' 2e-6), so the three slots share
+    // one weight, applied at the flush: ~100 -> ~60 instructions per cell on spot.
+    const float third = q.s;
+    const f4 W = {w1, w1, w1, w1};
+    const glm::vec2 dx = invS * t1, dy = invS * t2;
+    const glm::vec2 up_offset = q.s * dx + q.t * dy, down_offset = dx + dy - up_offset;
+    const f4 zero = {0, 0, 0, 0};
+    (void)phi0, (void)phi2, (void)w0, (void)w2;
     for (uint32_t j = 0; j < S; ++j) {
-      const uint64_t row = slot_index(3, S, 0, j), next = slot_index(3, S, 0, j + 1);
-      for (uint32_t i = 0; i + j < S; ++i) {
-        cell(row + i, row + i + 1, next + i, float(i), float(j), invS);
-        if (i + j + 2 <= S) cell(next + i + 1, next + i, row + i + 1, float(i + 1), float(j + 1), -invS);
+      const uint32_t cells = S - j;  // up-cells in the row; cells - 1 down-cells
+      float* nb = num + 4 * slot_index(3, S, 0, j);
+      float* nt = num + 4 * slot_index(3, S, 0, j + 1);
+      float* db = den + slot_index(3, S, 0, j);
+      float* dt = den + slot_index(3, S, 0, j + 1);
+      const float* bb = base + 4 * slot_index(3, S, 0, j);
+      const float* bt = base + 4 * slot_index(3, S, 0, j + 1);
+      const glm::vec2 row = t0 + float(j) * dy;
+      f4 Bi = load4(bb), Ti = load4(bt);
+      f4 accB = zero, accT = zero;  // unweighted sums for B_i and T_i so far
+      float dB = 0, dT = 0;
+      for (uint32_t i = 0; i < cells; ++i) {
+        const glm::vec2 corner = row + float(i) * dx;
+        const f4 Bn = load4(bb + 4 * (i + 1));
+        const glm::vec2 pu = corner + up_offset;
+        const f4 vu = fetch_inside4(texels, width, origin, pu.x, pu.y) - third * ((Bi + Bn) + Ti);
+        accB += vu, dB += w1;
+        f4 accBn = vu, accTn = zero, Tn = zero;
+        float dBn = w1, dTn = 0;
+        accT += vu, dT += w1;
+        if (i + 1 < cells) {
+          Tn = load4(bt + 4 * (i + 1));
+          const glm::vec2 pd = corner + down_offset;
+          const f4 vd = fetch_inside4(texels, width, origin, pd.x, pd.y) - third * ((Tn + Ti) + Bn);
+          accTn = vd, dTn = w1;
+          accT += vd, dT += w1;
+          accBn += vd, dBn += w1;
+        }
+        store4(nb + 4 * i, load4(nb + 4 * i) + W * accB), db[i] += dB;
+        store4(nt + 4 * i, load4(nt + 4 * i) + W * accT), dt[i] += dT;
+        Bi = Bn, Ti = Tn, accB = accBn, dB = dBn, accT = accTn, dT = dTn;
       }
+      store4(nb + 4 * cells, load4(nb + 4 * cells) + W * accB), db[cells] += dB;  // the row's last B slot
     }
     return true;
   }
