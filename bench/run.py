@@ -43,7 +43,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "python"))
 PY = "/usr/bin/python3"
 METHODS = ("point", "area", "fit", "average")
-POLICIES = [str(r) for r in range(7)] + ["density", "rmse:1", "rmse:2", "rmse:4"]  # the core's spelling
+# The core's spelling; "default" is SampleOptions() as it comes (no resolution, no max_r given).
+POLICIES = [str(r) for r in range(7)] + ["density", "default", "rmse:1", "rmse:2", "rmse:4"]
 
 
 def rss_mib() -> float:
@@ -95,7 +96,10 @@ def worker(args) -> dict:
     rss_loaded = rss_mib()
     row = {"model": spec["model"]["name"], "method": spec["method"], "policy": spec["policy"],
            "faces": int(mesh.face_count), "texels": int(image.width * image.height)}
-    options = mc.SampleOptions(method=spec["method"], resolution=res, max_r=spec["max_r"], threads=2)
+    if res == "default":
+        options = mc.SampleOptions(method=spec["method"], threads=2)
+    else:
+        options = mc.SampleOptions(method=spec["method"], resolution=res, max_r=spec["max_r"], threads=2)
     best, colors = float("inf"), None
     for _ in range(spec["repeat"]):
         t = time.perf_counter()
@@ -103,7 +107,10 @@ def worker(args) -> dict:
         best = min(best, time.perf_counter() - t)
     rss_sampled = rss_mib()
     t = time.perf_counter()
-    mc.sample(mesh, [image], options, threads=1)
+    one = mc.sample(mesh, [image], options, threads=1)
+    # Goal 8 (issue 13): the result does not depend on the thread count, bit for bit.
+    row["same_bits_1_2_threads"] = bool(np.array_equal(np.asarray(one.colors).view(np.uint32),
+                                                       np.asarray(colors.colors).view(np.uint32)))
     row.update(seconds_2t=best, seconds_1t=time.perf_counter() - t, samples=int(colors.sample_count),
                r_min=int(colors.face_r.min()), r_max=int(colors.face_r.max()),
                rss_loaded_mib=rss_loaded, rss_sample_mib=rss_sampled)
@@ -260,23 +267,144 @@ def write_outputs(rows, out: Path):
     fig.savefig(out / "error_vs_seconds.png", dpi=120)
 
 
-def goals(rows):
+def affine_exactness() -> tuple[float, float]:
+    """Goal 8's exactness half: a texture affine in UV over a warped grid (triangles and quads,
+    UVs inside the texel-centre range) is reproduced by point, area and fit at r = 0..4. Returns
+    the worst absolute error of the evaluated colors against the affine values, (point/area,
+    fit); the C++ test Exactness.AffineTextureReproduced bounds them by 2e-6 and 2e-5."""
+    import meshcolors as mc
+    rng = np.random.default_rng(1)
+    worst = {"pa": 0.0, "fit": 0.0}
+    n, size = 4, 64
+    ys, xs = np.mgrid[0:size, 0:size]
+    u, v = (xs + 0.5) / size, 1.0 - (ys + 0.5) / size  # texel centres; row 0 at the top
+    affine = lambda u, v: np.stack([0.1 + 0.5 * u + 0.2 * v, 0.3 + 0.4 * v, 0.7 - 0.3 * u + 0.1 * v,
+                                    np.ones_like(u)], -1)
+    image = mc.Image(affine(u, v).astype(np.float32), colorspace="linear", wrap="clamp")
+    g = np.linspace(0.0, 1.0, n + 1)
+    pos = np.array([[x, y, 0.0] for y in g for x in g], np.float32)
+    uvs_v = 0.1 + 0.8 * pos[:, :2] + 0.02 * np.sin(7 * pos[:, [1, 0]])  # warped: a triangle stays affine
+    for quads in (False, True):
+        sizes, corners = [], []
+        for y in range(n):
+            for x in range(n):
+                a, b, c, d = y * (n + 1) + x, y * (n + 1) + x + 1, (y + 1) * (n + 1) + x + 1, (y + 1) * (n + 1) + x
+                if quads:
+                    sizes.append(4), corners.extend([a, b, c, d])
+                else:
+                    sizes += [3, 3]
+                    corners.extend([a, b, c, a, c, d])
+        corners = np.array(corners, np.int32)
+        # A quad's UVs must be a parallelogram for the texture to stay affine over it: plain grid UVs.
+        uv = (0.1 + 0.8 * pos[corners, :2]) if quads else uvs_v[corners]
+        mesh = mc.Mesh(pos, np.array(sizes, np.int32), corners, uv.astype(np.float32))
+        F = mesh.face_count
+        faces = np.repeat(np.arange(F, dtype=np.uint32), 20)
+        coords = rng.random((len(faces), 2)).astype(np.float32)
+        if not quads:
+            flip = coords.sum(1) > 1
+            coords[flip] = 1 - coords[flip]
+        first = np.asarray(mesh.face_first)
+        fc = np.asarray(mesh.face_corners)
+        cu = np.asarray(mesh.corner_uvs, np.float64)
+        c0, c1, c2 = (cu[fc[first[faces] + k]] for k in range(3))
+        x, y = coords[:, :1].astype(np.float64), coords[:, 1:].astype(np.float64)
+        if quads:
+            c3 = cu[fc[first[faces] + 3]]
+            uvq = (1 - x) * (1 - y) * c0 + x * (1 - y) * c1 + x * y * c2 + (1 - x) * y * c3
+        else:
+            uvq = c0 + x * (c1 - c0) + y * (c2 - c0)
+        want = affine(uvq[:, 0], uvq[:, 1])
+        for method in ("point", "area", "fit"):
+            for r in range(5):
+                colors = mc.sample(mesh, [image], method=method, resolution=r, fit_tolerance=1e-7, threads=2)
+                got = colors.evaluate(faces, coords)
+                key = "fit" if method == "fit" else "pa"
+                worst[key] = max(worst[key], float(np.abs(got - want).max()))
+    return worst["pa"], worst["fit"]
+
+
+def kernel_figures() -> dict:
+    """Goal 1's per-sample kernel figures from bench/kernels.py (current build, no callgrind)."""
+    sys.path.insert(0, str(ROOT / "bench"))
+    import kernels
+    data = ROOT / "tests" / "data" / "spot"
+    common = ["--obj", str(data / "spot_triangulated.obj"), "--texture", str(data / "spot_texture.png"),
+              "--policy", "density"]
+    return kernels.measure(str(ROOT / "python"), common, ["point", "area"], callgrind=False, repeat=3)
+
+
+OTHER_GOALS = ("allocation", "fit_multigrid", "scale", "output_size")  # bench/<name>.py: goals 2-7
+
+
+def other_goals(quick: bool) -> list:
+    """(goal, met, figures) from the other benchmarks' optional goals() (issue 13, goals 2-7):
+    each bench/<name>.py that defines goals() is imported and asked; absent ones are listed."""
+    import importlib
+    import inspect
+    sys.path.insert(0, str(ROOT / "bench"))
+    out = []
+    for name in OTHER_GOALS:
+        if not (ROOT / "bench" / f"{name}.py").exists():
+            out.append((f"bench/{name}.py", None, "absent"))
+            continue
+        try:
+            mod = importlib.import_module(name)
+            fn = getattr(mod, "goals", None)
+            if fn is None:
+                out.append((f"bench/{name}.py", None, "has no goals()"))
+                continue
+            res = fn(quick=quick) if "quick" in inspect.signature(fn).parameters else fn()
+            out.extend((str(g), bool(m), str(f)) for g, m, f in res)
+        except Exception as e:  # one benchmark's failure does not hide the others' lines
+            out.append((f"bench/{name}.py", False, f"failed: {type(e).__name__}: {e}"))
+    return out
+
+
+def goals(rows, kernels_res=None, exact=None, others=()):
+    """Issue 13's goals as lines 'goal N: ...: met / NOT met (figures)', from the rows of this
+    run (the Blender bake beside them), plus the earlier issue-5 goals."""
     lines = []
     get = lambda m, meth, pol: next((r for r in rows if r["model"] == m and r["method"] == meth
                                      and r.get("policy") == pol and not r.get("error")), None)
+    mark = lambda ok: "met" if ok else "NOT met"
     bake = next((r for r in rows if r["model"] == "spot" and r["method"].startswith("blender") and not r.get("error")), None)
+    area_default = get("spot", "area", "default")
+    if bake and area_default:
+        t = area_default["seconds_2t"] / bake["seconds_2t"]
+        lines.append(f"goal 1: spot area at the default policy <= 0.1x the bake's time (2 threads): {mark(t <= 0.1)} "
+                     f"({area_default['seconds_2t']:.3f} s vs bake {bake['seconds_2t']:.3f} s = {t:.2f}x; "
+                     f"{area_default['samples']} samples, RMSE {area_default['rmse']:.3f} vs bake {bake['rmse']:.3f})")
+    else:
+        lines.append("goal 1: spot area at the default policy vs the bake: not evaluated (" +
+                     ("no bake" if not bake else "no area/default row") + ")")
+    if kernels_res:
+        sys.path.insert(0, str(ROOT / "bench"))
+        import kernels
+        for goal, met, figures in kernels.goals(kernels_res):
+            lines.append(f"goal {goal}: {mark(met)} ({figures})")
+    checked = [r for r in rows if "same_bits_1_2_threads" in r]
+    if checked:
+        differ = [f"{r['model']} {r['method']} {r['policy']}" for r in checked if not r["same_bits_1_2_threads"]]
+        ok = not differ
+        figures = f"{len(checked)} configurations bit-compared 1 vs 2 threads" + (f"; differ: {', '.join(differ)}" if differ else "")
+        if exact is not None:
+            ok = ok and exact[0] <= 2e-6 and exact[1] <= 2e-5
+            figures += f"; affine texture, r 0..4, worst error point/area {exact[0]:.2e} (<= 2e-6), fit {exact[1]:.2e} (<= 2e-5)"
+        lines.append(f"goal 8: bit-identical across thread counts, affine textures exact: {mark(ok)} ({figures})")
+    for goal, met, figures in others:
+        lines.append(f"goal {goal}: {'not evaluated' if met is None else mark(met)} ({figures})")
+    # The earlier goals (issue 5), kept for comparison.
     area = get("spot", "area", "density")
     fit0 = get("spot", "fit", "0")
     if bake and area:
         ratio, tratio = bake["rmse"] / area["rmse"], area["seconds_2t"] / bake["seconds_2t"]
-        lines.append(f"spot: area@density RMSE {area['rmse']:.3f} vs Blender bake {bake['rmse']:.3f}: {ratio:.1f}x lower "
-                     f"(goal >= 5x: {'met' if ratio >= 5 else 'NOT met'}); time {area['seconds_2t']:.3f} s vs bake "
-                     f"{bake['seconds_2t']:.3f} s = {tratio:.2f} of it (goal <= 0.1: {'met' if tratio <= 0.1 else 'NOT met'})")
+        lines.append(f"issue 5: spot area@density RMSE {area['rmse']:.3f} vs Blender bake {bake['rmse']:.3f}: {ratio:.1f}x lower "
+                     f"(goal >= 5x: {mark(ratio >= 5)}); time {area['seconds_2t']:.3f} s vs bake "
+                     f"{bake['seconds_2t']:.3f} s = {tratio:.2f} of it (goal <= 0.1: {mark(tratio <= 0.1)})")
     if bake and fit0:
-        lines.append(f"spot: fit@r0 RMSE {fit0['rmse']:.3f} vs Blender bake {bake['rmse']:.3f} "
-                     f"(goal fit < bake: {'met' if fit0['rmse'] < bake['rmse'] else 'NOT met'})")
-    if not bake:
-        lines.append("spot or the Blender bake is absent: goals not evaluated")
+        lines.append(f"issue 5: spot fit@r0 RMSE {fit0['rmse']:.3f} vs Blender bake {bake['rmse']:.3f} "
+                     f"(goal fit < bake: {mark(fit0['rmse'] < bake['rmse'])})")
     return lines
 
 
@@ -287,12 +415,14 @@ def main():
     ap.add_argument("--models", default="", help="comma-separated subset (spot,blub,sphere,sphere-large)")
     ap.add_argument("--methods", default=",".join(METHODS))
     ap.add_argument("--policies", default=",".join(POLICIES))
-    ap.add_argument("--quick", action="store_true", help="r 0..4, density, rmse:2; no sphere-large")
+    ap.add_argument("--quick", action="store_true", help="spot and blub; point, area, fit; r 0 and 4, density, default")
     ap.add_argument("--max-r", type=int, default=8, help="cap of the density and error policies")
     ap.add_argument("--large-max-r", type=int, default=4, help="largest fixed r on sphere-large")
     ap.add_argument("--repeat", type=int, default=2, help="best of N for the 2-thread timing")
     ap.add_argument("--no-pack", action="store_true", help="skip packing and the seam error")
     ap.add_argument("--no-blender", action="store_true")
+    ap.add_argument("--no-goals", action="store_true", help="skip the goal-only measurements (kernels, exactness, "
+                    "bench/{allocation,fit_multigrid,scale,output_size}.py goals())")
     ap.add_argument("--timeout", type=float, default=600)
     ap.add_argument("--worker", help=argparse.SUPPRESS)
     args = ap.parse_args()
@@ -308,11 +438,13 @@ def main():
         keep = args.models.split(",")
         models = [m for m in models if m["name"] in keep]
     policies = args.policies.split(",")
-    if args.quick:
-        policies = [p for p in policies if p in ("0", "1", "2", "3", "4", "density", "rmse:2")]
-        models = [m for m in models if m["name"] != "sphere-large"]
+    methods = args.methods.split(",")
+    if args.quick:  # a couple of minutes: spot and blub, point/area/fit, the policies the goals read
+        policies = [p for p in policies if p in ("0", "4", "density", "default")]
+        models = [m for m in models if m["name"] in ("spot", "blub")]
+        methods = [m for m in methods if m in ("point", "area", "fit")]
     rows = []
-    print(f"bench: {len(models)} models, {len(policies)} policies, methods {args.methods}; load "
+    print(f"bench: {len(models)} models, {len(policies)} policies, methods {','.join(methods)}; load "
           f"{os.getloadavg()[0]:.2f} at start on {os.cpu_count()} cores")
     for spec in models:
         rows.append(corner_floor_row(spec, workdir))
@@ -322,7 +454,7 @@ def main():
             r = rows[-1]
             print(f"  {spec['name']}: blender bake " + (f"RMSE {r['rmse']:.3f} in {r['seconds_2t']:.3f} s (wall with start-up "
                   f"{r['seconds_wall']:.1f} s)" if not r.get("error") else r["error"]), flush=True)
-        for method in args.methods.split(","):
+        for method in methods:
             for policy in policies:
                 if spec["name"] == "sphere-large" and policy.startswith("r") and int(policy[1:]) > args.large_max_r:
                     continue
@@ -340,7 +472,17 @@ def main():
                           f"(1 thr {r['seconds_1t']:.3f})  RMSE {r['rmse']:.3f}  peak {r['rss_peak_mib']:.0f} MiB"
                           + (f"  seam(8-bit) {r['seam_u8']:.3g}" if 'seam_u8' in r else ""), flush=True)
         write_outputs(rows, out)  # after every model, so a long run leaves results behind
-    lines = goals(rows)
+    kernels_res = exact = None
+    others = []
+    if not args.no_goals:
+        print("bench: goal figures (kernels, affine exactness, the other benchmarks' goals())", flush=True)
+        try:
+            kernels_res = kernel_figures()
+        except Exception as e:
+            print(f"  kernels: {e}")
+        exact = affine_exactness()
+        others = other_goals(args.quick)
+    lines = goals(rows, kernels_res, exact, others)
     (out / "goals.txt").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     print(f"bench: wrote {out}/results.csv, results.md, error_vs_seconds.png, goals.txt")
