@@ -111,18 +111,28 @@ void gather_boundary_slots(const Mesh& mesh, const MeshColors& colors, const std
       if (Se < 2) continue;
       const uint64_t base = colors.edge_base() + colors.edge_first[e];
       acc.assign(size_t(5) * (Se - 1), 0.0);
+      const uint32_t lower = mesh.edge_vertices[2 * e];
+      auto add = [&](uint32_t t, double w, uint64_t slot) {  // edge sample t in [1, Se)
+        if (t == 0 || t >= Se) return;  // a vertex: gathered above
+        double* a = acc.data() + 5 * (t - 1);
+        for (int ch = 0; ch < 4; ++ch) a[ch] += w * num[4 * slot + ch];
+        a[4] += w * den[slot];
+      };
       for (uint32_t s = mesh.edge_side_first[e]; s < mesh.edge_side_first[e + 1]; ++s) {
         const size_t f = mesh.edge_sides[s] / 4;
-        const uint32_t k = mesh.edge_sides[s] % 4, S = level_segments(colors.face_r[f]);
+        const uint32_t k = mesh.edge_sides[s] % 4, S = level_segments(colors.face_r[f]), ratio = S / Se;
+        const bool forward = mesh.vertex(f, k) == lower;
+        // sample_ref's arithmetic: position x from the lower vertex, sample t = x / ratio and the
+        // next one blended by rem / ratio.
         for (uint32_t pos = 1; pos < S; ++pos) {
-          const SampleRef ref = boundary_ref(mesh, colors, f, S, k, pos);
+          const uint32_t x = forward ? pos : S - pos, t = x / ratio, rem = x % ratio;
           const uint64_t slot = first[f] + uint64_t(k) * S + pos;
-          for (int r = 0; r < ref.count; ++r) {
-            if (ref.index[r] < base || ref.index[r] >= base + Se - 1) continue;  // a vertex: gathered above
-            double* a = acc.data() + 5 * (ref.index[r] - base);
-            const double w = ref.weight[r];
-            for (int ch = 0; ch < 4; ++ch) a[ch] += w * num[4 * slot + ch];
-            a[4] += w * den[slot];
+          if (rem == 0) {
+            add(t, 1.0, slot);
+          } else {
+            const float w = float(rem) / float(ratio);
+            add(t, double(1 - w), slot);
+            add(t + 1, double(w), slot);
           }
         }
       }

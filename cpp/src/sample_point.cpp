@@ -49,7 +49,15 @@ void sample_point(SampleContext& ctx) {
             continue;
           }
           tap(0, j, bnd + 4 * boundary_slot(size, S, 0, j));
-          for (uint32_t i = 1; i < row; ++i, interior += 4) tap(i, j, interior);
+          if (size == 3) {  // interior run of a triangle row: p = (c0 + y e2) + x e1
+            const glm::vec2 e1 = c[1] - c[0], start = c[0] + (float(j) * invS) * (c[2] - c[0]);
+            for (uint32_t i = 1; i < row; ++i, interior += 4) {
+              const glm::vec2 p = start + (float(i) * invS) * e1;
+              fetch(p.x, p.y, interior);
+            }
+          } else {
+            for (uint32_t i = 1; i < row; ++i, interior += 4) tap(i, j, interior);
+          }
           tap(row, j, bnd + 4 * boundary_slot(size, S, row, j));
         }
       };
