@@ -186,18 +186,19 @@ void hat_integrals(SampleContext& ctx, const float* base_slots, std::vector<floa
 }
 
 std::vector<float> sample_area(SampleContext& ctx, std::vector<float>* residual, std::vector<float>* mass_out) {
-  // One pass over the faces after the point pass: each face reads its slots' point values (its
-  // interior samples and the seam's), integrates the residual, and updates its interior samples
-  // in place (they belong to it alone; fit gets them as residual and mass instead); the boundary
-  // slots' integrals go to the compact boundary buffer and are gathered per seam sample after.
-  sample_point(ctx);
+  // The seam's point colors first; then one pass over the faces: each face taps its interior
+  // point colors (into a local buffer, fused with the integration: the storage's interior is
+  // written once, not written by a point pass and read back), takes the seam's, integrates the
+  // residual and writes its interior samples (they belong to it alone; fit gets the point colors
+  // and the residual and mass instead); the boundary slots' integrals go to the compact boundary
+  // buffer and are gathered per seam sample after.
+  point_seam(ctx);
   const Mesh& mesh = ctx.mesh;
   MeshColors& colors = ctx.colors;
   const size_t F = mesh.face_count(), N = colors.sample_count();
   const uint64_t NB = colors.face_base();
   std::vector<float> point;
   const bool fit = residual || mass_out;
-  if (fit) point = colors.colors;
   std::vector<float> r, mass;
   if (fit) r.assign(4 * N, 0.0f), mass.assign(N, 0.0f);
   const std::vector<uint64_t> first = boundary_offsets(mesh, colors);
@@ -205,13 +206,16 @@ std::vector<float> sample_area(SampleContext& ctx, std::vector<float>* residual,
   float* c = colors.colors.data();
   ctx.progress.phase(0.0, 1.0);
   parallel_for(F, 16, ctx.threads, [&](size_t begin, size_t end) {
-    std::vector<float> base, num, den;
+    std::vector<float> base, num, den, pt;
     for (size_t f = begin; f < end; ++f) {
       const uint32_t size = mesh.face_size(f), S = level_segments(colors.face_r[f]);
       const uint64_t n_slots = slot_count(size, S), interior = NB + colors.face_first[f];
       if (base.size() < 4 * n_slots) base.resize(4 * n_slots), num.resize(4 * n_slots), den.resize(n_slots);
-      // The face's slot values: interior samples copied, boundary ones as slot_value gives them.
-      const float* src = c + 4 * interior;
+      const uint64_t n_interior = interior_count(size, S);
+      if (pt.size() < 4 * n_interior) pt.resize(4 * n_interior);
+      point_taps(mesh, colors, ctx.images, f, pt.data(), nullptr);
+      // The face's slot values: interior point taps, boundary ones as slot_value gives them.
+      const float* src = pt.data();
       for (uint32_t j = 1; j + 1 <= S; ++j) {
         const uint32_t row = size == 3 ? S - j : S;
         float* out = base.data() + 4 * slot_index(size, S, 1, j);
@@ -227,18 +231,22 @@ std::vector<float> sample_area(SampleContext& ctx, std::vector<float>* residual,
       float* bn = bnum.get() + 4 * first[f];
       float* bd = bden.get() + first[f];
       float* dst = c + 4 * interior;
+      const float* p0 = pt.data();
       for (uint32_t j = 1; j + 1 <= S; ++j) {
         const uint32_t row = size == 3 ? S - j : S;
         const uint64_t slot0 = slot_index(size, S, 1, j);
-        for (uint32_t i = 1; i < row; ++i, dst += 4) {
+        for (uint32_t i = 1; i < row; ++i, dst += 4, p0 += 4) {
           const uint64_t slot = slot0 + (i - 1);
           const float* n = num.data() + 4 * slot;
           if (fit) {
             const size_t s = size_t(dst - c) / 4;
             for (int ch = 0; ch < 4; ++ch) r[4 * s + ch] = n[ch];
             mass[s] = den[slot];
+            store4(dst, load4(p0));
           } else if (den[slot] > 0) {
-            for (int ch = 0; ch < 4; ++ch) dst[ch] += n[ch] / den[slot];
+            store4(dst, load4(p0) + load4(n) / den[slot]);
+          } else {
+            store4(dst, load4(p0));
           }
         }
       }
@@ -263,6 +271,7 @@ std::vector<float> sample_area(SampleContext& ctx, std::vector<float>* residual,
       if (rm[s] > 0)
         for (int ch = 0; ch < 4; ++ch) c[4 * s + ch] += rn[4 * s + ch] / rm[s];
   } else {
+    point = colors.colors;
     for (size_t s = 0; s < N; ++s)
       if (mass[s] > 0)
         for (int ch = 0; ch < 4; ++ch) c[4 * s + ch] += r[4 * s + ch] / mass[s];

@@ -2,7 +2,7 @@
 // that holds it; a sample with several UV images (on a seam, at a vertex) averages its taps.
 // Interior taps go straight into the storage, boundary taps into the compact boundary slots
 // (boundary_slots.cpp), then averaged per vertex and edge sample: no full slot array, no gather
-// map (spot at density, 1 thread: 982 M -> see bench/kernels.py for the measured figures).
+// map (spot at density, 1 thread: 982 M -> 239 M instructions, bench/kernels.py).
 #include <memory>
 
 #include "sampling.h"
@@ -10,67 +10,81 @@
 
 namespace meshcolors {
 
-void sample_point(SampleContext& ctx) {
-  const Mesh& mesh = ctx.mesh;
-  const size_t F = mesh.face_count();
-  const std::vector<uint64_t> first = boundary_offsets(mesh, ctx.colors);
-  // Every boundary slot is written below before it is read: no need to zero it.
-  std::unique_ptr<float[]> boundary(new float[4 * first.back() + 4]);
-  float* interior_base = ctx.colors.colors.data() + 4 * ctx.colors.face_base();
-  ctx.progress.phase(0.0, 1.0);
-  parallel_for(F, 64, ctx.threads, [&](size_t begin, size_t end) {
-    for (size_t f = begin; f < end; ++f) {
-      const uint32_t size = mesh.face_size(f), S = level_segments(ctx.colors.face_r[f]);
-      const Image& image = ctx.images[mesh.face_image[f]];
-      float* interior = interior_base + 4 * ctx.colors.face_first[f];
-      float* bnd = boundary.get() + 4 * first[f];
-      const float* t0 = mesh.uv(mesh.corner(f, 0));
-      const TexelFrame frame = texel_frame(image, t0[0], t0[1]);
-      glm::vec2 c[4];
-      for (uint32_t k = 0; k < size; ++k) {
-        const float* t = mesh.uv(mesh.corner(f, k));
-        frame.local(image, t[0], t[1], &c[k].x, &c[k].y);
+void point_taps(const Mesh& mesh, const MeshColors& colors, const Image* images, size_t f, float* interior, float* bnd) {
+  const uint32_t size = mesh.face_size(f), S = level_segments(colors.face_r[f]);
+  const Image& image = images[mesh.face_image[f]];
+  const float* t0 = mesh.uv(mesh.corner(f, 0));
+  const TexelFrame frame = texel_frame(image, t0[0], t0[1]);
+  glm::vec2 c[4];
+  for (uint32_t k = 0; k < size; ++k) {
+    const float* t = mesh.uv(mesh.corner(f, k));
+    frame.local(image, t[0], t[1], &c[k].x, &c[k].y);
+  }
+  glm::vec2 lo = c[0], hi = c[0];
+  for (uint32_t k = 1; k < size; ++k) lo = glm::min(lo, c[k]), hi = glm::max(hi, c[k]);
+  const float invS = 1.0f / float(S);
+  // The lattice walk, with the tap chosen once per face (no wrap tests inside the image).
+  auto walk = [&](auto&& fetch) {
+    auto tap = [&](uint32_t i, uint32_t j, float* out) {
+      const float x = float(i) * invS, y = float(j) * invS;
+      const glm::vec2 p = size == 3 ? c[0] + x * (c[1] - c[0]) + y * (c[2] - c[0])
+                                    : (1 - x) * (1 - y) * c[0] + x * (1 - y) * c[1] + x * y * c[2] + (1 - x) * y * c[3];
+      fetch(p.x, p.y, out);
+    };
+    for (uint32_t j = 0; j <= S; ++j) {
+      const uint32_t row = size == 3 ? S - j : S;
+      if (j == 0 || j == S) {
+        if (bnd)
+          for (uint32_t i = 0; i <= row; ++i) tap(i, j, bnd + 4 * boundary_slot(size, S, i, j));
+        continue;
       }
-      glm::vec2 lo = c[0], hi = c[0];
-      for (uint32_t k = 1; k < size; ++k) lo = glm::min(lo, c[k]), hi = glm::max(hi, c[k]);
-      const float invS = 1.0f / float(S);
-      // The lattice walk, with the tap chosen once per face (no wrap tests inside the image).
-      auto walk = [&](auto&& fetch) {
-        auto tap = [&](uint32_t i, uint32_t j, float* out) {
-          const float x = float(i) * invS, y = float(j) * invS;
-          const glm::vec2 p = size == 3 ? c[0] + x * (c[1] - c[0]) + y * (c[2] - c[0])
-                                        : (1 - x) * (1 - y) * c[0] + x * (1 - y) * c[1] + x * y * c[2] + (1 - x) * y * c[3];
-          fetch(p.x, p.y, out);
-        };
-        for (uint32_t j = 0; j <= S; ++j) {
-          const uint32_t row = size == 3 ? S - j : S;
-          if (j == 0 || j == S) {
-            for (uint32_t i = 0; i <= row; ++i) tap(i, j, bnd + 4 * boundary_slot(size, S, i, j));
-            continue;
-          }
-          tap(0, j, bnd + 4 * boundary_slot(size, S, 0, j));
-          if (size == 3) {  // interior run of a triangle row: p = (c0 + y e2) + x e1
-            const glm::vec2 e1 = c[1] - c[0], start = c[0] + (float(j) * invS) * (c[2] - c[0]);
-            for (uint32_t i = 1; i < row; ++i, interior += 4) {
-              const glm::vec2 p = start + (float(i) * invS) * e1;
-              fetch(p.x, p.y, interior);
-            }
-          } else {
-            for (uint32_t i = 1; i < row; ++i, interior += 4) tap(i, j, interior);
-          }
-          tap(row, j, bnd + 4 * boundary_slot(size, S, row, j));
+      if (bnd) tap(0, j, bnd + 4 * boundary_slot(size, S, 0, j));
+      if (!interior) {
+      } else if (size == 3) {  // interior run of a triangle row: p = (c0 + y e2) + x e1
+        const glm::vec2 e1 = c[1] - c[0], start = c[0] + (float(j) * invS) * (c[2] - c[0]);
+        for (uint32_t i = 1; i < row; ++i, interior += 4) {
+          const glm::vec2 p = start + (float(i) * invS) * e1;
+          fetch(p.x, p.y, interior);
         }
-      };
-      if (face_inside(image, frame, lo.x, lo.y, hi.x, hi.y)) {
-        const int64_t origin = frame.y0 * image.width + frame.x0;
-        walk([&](float x, float y, float* out) { fetch_inside(image.texels, image.width, origin, x, y, out); });
       } else {
-        walk([&](float x, float y, float* out) { fetch_bilinear(image, frame, x, y, out); });
+        for (uint32_t i = 1; i < row; ++i, interior += 4) tap(i, j, interior);
       }
+      if (bnd) tap(row, j, bnd + 4 * boundary_slot(size, S, row, j));
     }
+  };
+  if (face_inside(image, frame, lo.x, lo.y, hi.x, hi.y)) {
+    const int64_t origin = frame.y0 * image.width + frame.x0;
+    walk([&](float x, float y, float* out) { fetch_inside(image.texels, image.width, origin, x, y, out); });
+  } else {
+    walk([&](float x, float y, float* out) { fetch_bilinear(image, frame, x, y, out); });
+  }
+}
+
+void point_seam(SampleContext& ctx) {
+  const std::vector<uint64_t> first = boundary_offsets(ctx.mesh, ctx.colors);
+  // Every boundary slot is written before it is read: no need to zero it.
+  std::unique_ptr<float[]> boundary(new float[4 * first.back() + 4]);
+  ctx.progress.phase(0.0, 1.0);
+  parallel_for(ctx.mesh.face_count(), 64, ctx.threads, [&](size_t begin, size_t end) {
+    for (size_t f = begin; f < end; ++f)
+      point_taps(ctx.mesh, ctx.colors, ctx.images, f, nullptr, boundary.get() + 4 * first[f]);
   }, &ctx.progress);
   ctx.progress.check();
-  average_coincident_slots(mesh, ctx.colors, first, boundary.get(), ctx.threads);
+  average_coincident_slots(ctx.mesh, ctx.colors, first, boundary.get(), ctx.threads);
+}
+
+void sample_point(SampleContext& ctx) {
+  const std::vector<uint64_t> first = boundary_offsets(ctx.mesh, ctx.colors);
+  std::unique_ptr<float[]> boundary(new float[4 * first.back() + 4]);
+  float* interior = ctx.colors.colors.data() + 4 * ctx.colors.face_base();
+  ctx.progress.phase(0.0, 1.0);
+  parallel_for(ctx.mesh.face_count(), 64, ctx.threads, [&](size_t begin, size_t end) {
+    for (size_t f = begin; f < end; ++f)
+      point_taps(ctx.mesh, ctx.colors, ctx.images, f, interior + 4 * ctx.colors.face_first[f],
+                 boundary.get() + 4 * first[f]);
+  }, &ctx.progress);
+  ctx.progress.check();
+  average_coincident_slots(ctx.mesh, ctx.colors, first, boundary.get(), ctx.threads);
 }
 
 }  // namespace meshcolors

@@ -102,6 +102,13 @@ void gather_boundary_slots(const Mesh& mesh, const MeshColors& colors, const std
 // Point colors into ctx.colors: one bilinear tap per lattice slot; interior slots straight into
 // the storage, boundary slots averaged per stored sample.
 void sample_point(SampleContext& ctx);
+// The point taps of face f: interior slots into `interior` (4 floats each, in the face's interior
+// sample order), boundary slots into `boundary` (4 floats at k * S + pos); either may be null
+// (those taps are skipped).
+void point_taps(const Mesh& mesh, const MeshColors& colors, const Image* images, size_t f, float* interior,
+                float* boundary);
+// The point colors of the vertex and edge samples only (the seam), into ctx.colors.
+void point_seam(SampleContext& ctx);
 
 // Area colors into ctx.colors (sample_area.cpp says how). Returns the point colors it started
 // from; optionally hands out the residual integrals and the lumped mass (for fit).
