@@ -6,6 +6,7 @@
 #include <random>
 
 #include "lattice.h"
+#include "sampling.h"
 #include "test_helpers.h"
 
 using namespace meshcolors;
@@ -191,6 +192,49 @@ TEST(Colors, SeamsAreSharedAndContinuous) {
     MeshColors c = sample(m, &image, 1, o);
     EXPECT_EQ(c.sample_count(), m.vertex_count + m.edge_count() * 7 + m.face_count() * 21);
     EXPECT_LT(max_edge_jump(m, c, 64), 1e-6f);
+  }
+}
+
+// The area sampler's compact-boundary path (boundary_slots.cpp, the fused point taps, the
+// per-edge seam gather) against the full-slot reference it replaced: point colors scattered to
+// every face's slots, hat_integrals' residuals through the CSR gather, c = point + r / mass.
+// Mixed levels (coarse shared edges with blended slots), seams, faces reaching past the image
+// (wrap, the slow taps) and faces inside it (the fast taps), triangles and quads.
+TEST(Colors, AreaMatchesTheFullSlotReference) {
+  for (bool quads : {false, true}) {
+    MeshData d = grid(6, quads, 1.3f, -0.1f);
+    for (size_t c = 0; c < d.corners.size(); ++c)  // the right half: another UV island
+      if (d.positions[3 * d.corners[c]] > 0.5f && c % 2) d.uvs[2 * c] += 0.01f;
+    Mesh m = build_mesh(d.input());
+    std::vector<float> px(48 * 40 * 4);
+    std::mt19937 rng(11);
+    std::uniform_real_distribution<float> u(0, 1);
+    for (float& v : px) v = u(rng);
+    Image image = make_image(px.data(), 48, 40, 4, 0, ColorSpace::Linear, Wrap::Repeat);
+    std::vector<uint8_t> r(m.face_count());
+    for (size_t f = 0; f < r.size(); ++f) r[f] = uint8_t(rng() % 5);
+    SampleOptions o;
+    o.method = Method::Area;
+    o.threads = 2;
+    const MeshColors got = sample_with_levels(m, &image, 1, r.data(), o);
+
+    MeshColors colors = allocate_colors(m, r.data(), size_t(1) << 30);
+    Progress progress(nullptr);
+    SampleContext ctx{m, &image, o, colors, slot_offsets(m, colors), {}, progress, 2};
+    ctx.gather = build_boundary_gather(m, colors, ctx.offsets, 2);
+    sample_point(ctx);
+    std::vector<float> slots(4 * ctx.slot_total()), res, mass;
+    scatter_to_slots(m, colors, ctx.offsets, colors.colors.data(), slots.data(), 2);
+    hat_integrals(ctx, slots.data(), res, mass);
+    ASSERT_EQ(got.colors.size(), colors.colors.size());
+    float worst = 0;
+    for (size_t s = 0; s < mass.size(); ++s)
+      for (int ch = 0; ch < 4; ++ch) {
+        float want = colors.colors[4 * s + ch] + (mass[s] > 0 ? res[4 * s + ch] / mass[s] : 0.0f);
+        want = std::clamp(want, image.min_value[ch], image.max_value[ch]);
+        worst = std::max(worst, std::abs(got.colors[4 * s + ch] - want));
+      }
+    EXPECT_LT(worst, 1e-5f) << (quads ? "quads" : "triangles");
   }
 }
 
