@@ -415,7 +415,7 @@ def main():
     ap.add_argument("--models", default="", help="comma-separated subset (spot,blub,sphere,sphere-large)")
     ap.add_argument("--methods", default=",".join(METHODS))
     ap.add_argument("--policies", default=",".join(POLICIES))
-    ap.add_argument("--quick", action="store_true", help="spot and blub; point, area, fit; r 0 and 4, density, default")
+    ap.add_argument("--quick", action="store_true", help="spot and blub; point, area (and fit on spot); r 0 and 4, density, default")
     ap.add_argument("--max-r", type=int, default=8, help="cap of the density and error policies")
     ap.add_argument("--large-max-r", type=int, default=4, help="largest fixed r on sphere-large")
     ap.add_argument("--repeat", type=int, default=2, help="best of N for the 2-thread timing")
@@ -455,6 +455,8 @@ def main():
             print(f"  {spec['name']}: blender bake " + (f"RMSE {r['rmse']:.3f} in {r['seconds_2t']:.3f} s (wall with start-up "
                   f"{r['seconds_wall']:.1f} s)" if not r.get("error") else r["error"]), flush=True)
         for method in methods:
+            if args.quick and method == "fit" and spec["name"] != "spot":
+                continue  # fit on blub at density alone takes ~20 s with packing
             for policy in policies:
                 if spec["name"] == "sphere-large" and policy.startswith("r") and int(policy[1:]) > args.large_max_r:
                     continue
