@@ -17,14 +17,19 @@ namespace {
 
 // Area and fit can overshoot next to sharp edges; clamp into the range the images hold (over
 // all images the mesh uses), per channel.
-void clamp_to_source_range(SampleContext& ctx, SampleStats& stats) {
-  float lo[4] = {INFINITY, INFINITY, INFINITY, INFINITY}, hi[4] = {-INFINITY, -INFINITY, -INFINITY, -INFINITY};
+void source_range(const SampleContext& ctx, float lo[4], float hi[4]) {
+  for (int c = 0; c < 4; ++c) lo[c] = INFINITY, hi[c] = -INFINITY;
   for (size_t f = 0; f < ctx.mesh.face_count(); ++f) {
     const Image& im = ctx.images[ctx.mesh.face_image[f]];
     for (int c = 0; c < 4; ++c) lo[c] = std::min(lo[c], im.min_value[c]), hi[c] = std::max(hi[c], im.max_value[c]);
     if (im.wrap_u == Wrap::Clip || im.wrap_v == Wrap::Clip)  // black outside (alpha 0 or 1)
       for (int c = 0; c < (im.has_alpha ? 4 : 3); ++c) lo[c] = std::min(lo[c], 0.0f);
   }
+}
+
+void clamp_to_source_range(SampleContext& ctx, SampleStats& stats) {
+  float lo[4], hi[4];
+  source_range(ctx, lo, hi);
   // Per chunk counts, summed in chunk order: the same total whatever the thread count.
   const size_t N = ctx.colors.sample_count(), grain = 16384;
   std::vector<size_t> counts((N + grain - 1) / grain, 0);
@@ -92,8 +97,12 @@ MeshColors run(const Mesh& mesh, const Image* images, size_t image_count, const 
     sample_point(ctx);
   } else if (options.method == Method::Area) {
     step(0, 0.9);
+    // The clamp inside the area pass (where each sample is written): one pass over the storage
+    // less (~3 ns per sample on spot).
+    source_range(ctx, ctx.clamp_lo, ctx.clamp_hi);
+    ctx.clamp = true;
     sample_area(ctx, nullptr, nullptr);
-    clamp_to_source_range(ctx, stats);
+    stats.clamped = ctx.clamped;
   } else if (options.method == Method::Average) {
     step(0, 0.9);
     std::vector<float> b, mass;

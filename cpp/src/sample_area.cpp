@@ -204,9 +204,26 @@ std::vector<float> sample_area(SampleContext& ctx, std::vector<float>* residual,
   const std::vector<uint64_t> first = boundary_offsets(mesh, colors);
   std::unique_ptr<float[]> bnum(new float[4 * first.back() + 4]), bden(new float[first.back() + 1]);
   float* c = colors.colors.data();
+  // The clamp (ctx.clamp): per channel, NaN to lo; changed channels counted per chunk and summed
+  // in chunk order, so the count does not depend on the thread count.
+  const bool clamp = ctx.clamp && !fit;
+  const f4 L = load4(ctx.clamp_lo), H = load4(ctx.clamp_hi);
+  typedef int i4 __attribute__((vector_size(16)));
+  auto put = [&](float* dst, f4 v, i4& changed) {
+    if (clamp) {
+      const f4 w = v > L ? (v < H ? v : H) : L;
+      changed -= w != v;
+      v = w;
+    }
+    store4(dst, v);
+  };
+  auto total = [](i4 n) { return size_t(n[0]) + size_t(n[1]) + size_t(n[2]) + size_t(n[3]); };
+  const size_t grain = 16;
+  std::vector<size_t> counts((F + grain - 1) / grain + 1, 0);
   ctx.progress.phase(0.0, 1.0);
-  parallel_for(F, 16, ctx.threads, [&](size_t begin, size_t end) {
+  parallel_for(F, grain, ctx.threads, [&](size_t begin, size_t end) {
     std::vector<float> base, num, den, pt;
+    i4 changed = {0, 0, 0, 0};
     for (size_t f = begin; f < end; ++f) {
       const uint32_t size = mesh.face_size(f), S = level_segments(colors.face_r[f]);
       const uint64_t n_slots = slot_count(size, S), interior = NB + colors.face_first[f];
@@ -244,9 +261,9 @@ std::vector<float> sample_area(SampleContext& ctx, std::vector<float>* residual,
             mass[s] = den[slot];
             store4(dst, load4(p0));
           } else if (den[slot] > 0) {
-            store4(dst, load4(p0) + load4(n) / den[slot]);
+            put(dst, load4(p0) + load4(n) / den[slot], changed);
           } else {
-            store4(dst, load4(p0));
+            put(dst, load4(p0), changed);
           }
         }
       }
@@ -259,6 +276,7 @@ std::vector<float> sample_area(SampleContext& ctx, std::vector<float>* residual,
           bd[b] = den[slot];
         }
     }
+    counts[begin / grain] = total(changed);
   }, &ctx.progress);
   ctx.progress.check();
   // The seam samples: r and mass over [0, NB), then the same Jacobi step as the interior's.
@@ -267,9 +285,15 @@ std::vector<float> sample_area(SampleContext& ctx, std::vector<float>* residual,
   float* rm = fit ? mass.data() : seam_mass.data();
   gather_boundary_slots(mesh, colors, first, bnum.get(), bden.get(), rn, rm, ctx.threads);
   if (!fit) {
-    for (uint64_t s = 0; s < NB; ++s)
-      if (rm[s] > 0)
-        for (int ch = 0; ch < 4; ++ch) c[4 * s + ch] += rn[4 * s + ch] / rm[s];
+    i4 changed = {0, 0, 0, 0};
+    for (uint64_t s = 0; s < NB; ++s) {
+      f4 v = load4(c + 4 * s);
+      if (rm[s] > 0) v += load4(rn + 4 * s) / rm[s];
+      put(c + 4 * s, v, changed);
+    }
+    counts.back() = total(changed);
+    ctx.clamped = 0;
+    for (size_t n : counts) ctx.clamped += n;
   } else {
     point = colors.colors;
     for (size_t s = 0; s < N; ++s)

@@ -21,6 +21,11 @@ struct SampleContext {
   Progress& progress;
   int threads;
   double weight_scale = 1.0;  // every quadrature and mass weight is multiplied by it (weight_scale())
+  // Area without fit: clamp each written sample per channel into [clamp_lo, clamp_hi] (NaN to lo)
+  // and count the changed channels in `clamped`.
+  bool clamp = false;
+  float clamp_lo[4] = {0, 0, 0, 0}, clamp_hi[4] = {0, 0, 0, 0};
+  size_t clamped = 0;
   size_t slot_total() const { return offsets.back(); }
 };
 
