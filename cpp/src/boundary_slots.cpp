@@ -6,7 +6,7 @@
 // averaging (point) or the transpose of the slot -> sample map (area). Keeping them in a compact
 // buffer instead of full slot arrays and the CSR gather saves the slot arrays' allocation and
 // passes and the gather's construction: on spot at density, 1 thread, the point sampler went from
-// 982 M to ~250 M instructions (bench/kernels.py).
+// 982 M to 240 M instructions (bench/kernels.py).
 #include <algorithm>
 
 #include "parallel.h"
