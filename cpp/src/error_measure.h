@@ -73,24 +73,17 @@ struct ErrorSum {
   size_t texels = 0;   // texels compared
   double weight = 0;   // texels they stand for (a subsampled face's texel stands for stride^2)
   void add(const float* source_rgba, const float* mesh_rgba, double w = 1.0) {
-    float a[3], b[3];
-    to_srgb8(source_rgba, a);
-    to_srgb8(mesh_rgba, b);
-    for (int c = 0; c < 3; ++c) {
-      const double l = 255.0 * (double(source_rgba[c]) - mesh_rgba[c]);
-      squared_linear += w * l * l;
-      const double d = double(a[c]) - b[c];
-      squared += w * d * d;
-      max_abs = std::max(max_abs, std::abs(d));
-    }
-    ++texels;
-    weight += w;
+    add_encoded(source_rgba, mesh_rgba, w, to_srgb8);
   }
   // The same for non-color data (normal maps): straight codes x 255, compared as they are.
   void add_codes(const float* source_rgba, const float* mesh_rgba, double w = 1.0) {
+    add_encoded(source_rgba, mesh_rgba, w, to_code8);
+  }
+  template <class Encode>
+  void add_encoded(const float* source_rgba, const float* mesh_rgba, double w, Encode encode) {
     float a[3], b[3];
-    to_code8(source_rgba, a);
-    to_code8(mesh_rgba, b);
+    encode(source_rgba, a);
+    encode(mesh_rgba, b);
     for (int c = 0; c < 3; ++c) {
       const double l = 255.0 * (double(source_rgba[c]) - mesh_rgba[c]);
       squared_linear += w * l * l;

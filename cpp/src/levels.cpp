@@ -117,7 +117,7 @@ void edge_lattice_ij(uint32_t size, uint32_t S, uint32_t k, uint32_t pos, uint32
 }
 
 // Face coordinates of the point at fraction t from corner k to corner k + 1 (edge_lattice_ij at S = 1).
-void edge_point(uint32_t size, uint32_t k, float t, float* x, float* y) {
+void edge_face_point(uint32_t size, uint32_t k, float t, float* x, float* y) {
   if (size == 3) {
     const float c[3][2] = {{t, 0}, {1 - t, t}, {0, 1 - t}};
     *x = c[k][0], *y = c[k][1];
@@ -293,7 +293,7 @@ FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi) {
         fetch_bilinear(other, fr, lx, ly, tap);
         if (other.normal_map == NormalMap::Tangent) {  // decoded in the other face's frame
           float gx, gy;
-          edge_point(sg, side.kg, float(t), &gx, &gy);
+          edge_face_point(sg, side.kg, float(t), &gx, &gy);
           decode_tangent_normal(face_tangent_frame(mesh, side.g), gx, gy, tap);
         }
         const uint64_t slot = edge_slot(size, S, side.k, p);

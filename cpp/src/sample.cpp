@@ -5,6 +5,7 @@
 #include <string>
 
 #include "sampling.h"
+#include "texel_fetch.h"
 
 namespace meshcolors {
 
@@ -16,8 +17,8 @@ namespace {
 
 // Area and fit can overshoot next to sharp edges; clamp into the range the images hold (over
 // all images the mesh uses), per channel.
-void clamp_to_source_range(SampleContext& ctx, SampleStats& stats) {
-  float lo[4] = {INFINITY, INFINITY, INFINITY, INFINITY}, hi[4] = {-INFINITY, -INFINITY, -INFINITY, -INFINITY};
+void source_range(const SampleContext& ctx, float lo[4], float hi[4]) {
+  for (int c = 0; c < 4; ++c) lo[c] = INFINITY, hi[c] = -INFINITY;
   for (size_t f = 0; f < ctx.mesh.face_count(); ++f) {
     const Image& im = ctx.images[ctx.mesh.face_image[f]];
     for (int c = 0; c < 4; ++c) lo[c] = std::min(lo[c], im.min_value[c]), hi[c] = std::max(hi[c], im.max_value[c]);
@@ -26,12 +27,29 @@ void clamp_to_source_range(SampleContext& ctx, SampleStats& stats) {
     if (im.normal_map != NormalMap::None)  // samples are object-space codes, not the texels' range
       for (int c = 0; c < 3; ++c) lo[c] = std::min(lo[c], 0.0f), hi[c] = std::max(hi[c], 1.0f);
   }
-  size_t clamped = 0;
-  for (float* x = ctx.colors.colors.data(), *end = x + ctx.colors.colors.size(); x < end; x += 4)
-    for (int c = 0; c < 4; ++c) {
-      const float w = std::isnan(x[c]) ? lo[c] : std::clamp(x[c], lo[c], hi[c]);
-      if (w != x[c]) ++clamped, x[c] = w;
+}
+
+void clamp_to_source_range(SampleContext& ctx, SampleStats& stats) {
+  float lo[4], hi[4];
+  source_range(ctx, lo, hi);
+  // Per chunk counts, summed in chunk order: the same total whatever the thread count.
+  const size_t N = ctx.colors.sample_count(), grain = 16384;
+  std::vector<size_t> counts((N + grain - 1) / grain, 0);
+  float* colors = ctx.colors.colors.data();
+  parallel_for(N, grain, ctx.threads, [&](size_t begin, size_t end) {
+    typedef int i4 __attribute__((vector_size(16)));
+    const f4 L = load4(lo), H = load4(hi);
+    i4 changed = {0, 0, 0, 0};
+    for (float* x = colors + 4 * begin, *stop = colors + 4 * end; x < stop; x += 4) {
+      const f4 v = load4(x), w = v > L ? (v < H ? v : H) : L;  // NaN -> lo
+      changed -= w != v;  // -1 where it changed (NaN included)
+      store4(x, w);
     }
+    const size_t n = size_t(changed[0]) + size_t(changed[1]) + size_t(changed[2]) + size_t(changed[3]);
+    counts[begin / grain] = n;
+  });
+  size_t clamped = 0;
+  for (size_t n : counts) clamped += n;
   stats.clamped = clamped;
 }
 
@@ -64,7 +82,10 @@ MeshColors run(const Mesh& mesh, const Image* images, size_t image_count, const 
   MeshColors colors = allocate_colors(mesh, face_r, options.max_bytes);
   SampleContext ctx{mesh, images, options, colors, slot_offsets(mesh, colors), {}, progress, options.threads};
   ctx.weight_scale = weight_scale(mesh, images, options.weighting);
-  ctx.gather = build_boundary_gather(mesh, colors, ctx.offsets, options.threads);
+  // Point and area work on compact boundary slots (boundary_slots.cpp); the full slot arrays'
+  // gather map is built for the methods that still use it.
+  if (options.method == Method::Fit || options.method == Method::Average)
+    ctx.gather = build_boundary_gather(mesh, colors, ctx.offsets, options.threads);
   progress.report(0, 1);
   progress.check();
   SampleStats stats;
@@ -78,8 +99,12 @@ MeshColors run(const Mesh& mesh, const Image* images, size_t image_count, const 
     sample_point(ctx);
   } else if (options.method == Method::Area) {
     step(0, 0.9);
+    // The clamp inside the area pass (where each sample is written): one pass over the storage
+    // less (~3 ns per sample on spot).
+    source_range(ctx, ctx.clamp_lo, ctx.clamp_hi);
+    ctx.clamp = true;
     sample_area(ctx, nullptr, nullptr);
-    clamp_to_source_range(ctx, stats);
+    stats.clamped = ctx.clamped;
   } else if (options.method == Method::Average) {
     step(0, 0.9);
     std::vector<float> b, mass;

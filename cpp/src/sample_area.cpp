@@ -12,12 +12,131 @@
 // quadrature rule. It keeps the average's anti-aliasing (detail between the samples enters
 // through the residual) and beats point at every r on spot.
 #include <algorithm>
+#include <memory>
 
 #include "normal_map.h"
 #include "sampling.h"
 #include "texel_fetch.h"
 
 namespace meshcolors {
+
+namespace {
+
+// integrate_face's residual integrals on a triangle whose footprint lies inside the image
+// (face_inside): the same points, weights and sums as for_each_quadrature_point's triangle walk
+// with fetch_bilinear, in a straight loop per cell (the three slots' values and sums held in
+// locals, each cell's sums added to its slots once). Returns false, doing nothing, for a face
+// that is not inside.
+bool residual_triangle_inside(const Mesh& mesh, size_t f, uint32_t S, const Image& image, const SampleOptions& options,
+                              const TexelFrame& frame, const std::vector<QuadPoint>& rule, const float* base,
+                              float* num, float* den, double weight_scale) {
+  glm::vec2 c[3];
+  for (uint32_t k = 0; k < 3; ++k) {
+    const float* t = mesh.uv(mesh.corner(f, k));
+    frame.local(image, t[0], t[1], &c[k].x, &c[k].y);
+  }
+  const glm::vec2 lo = glm::min(glm::min(c[0], c[1]), c[2]), hi = glm::max(glm::max(c[0], c[1]), c[2]);
+  if (!face_inside(image, frame, lo.x, lo.y, hi.x, hi.y)) return false;
+  const int64_t origin = frame.y0 * image.width + frame.x0;
+  const float* texels = image.texels;
+  const int64_t width = image.width;
+  const glm::vec2 t0 = c[0], t1 = c[1] - c[0], t2 = c[2] - c[0];
+  const float invS = 1.0f / float(S);
+  const double cell_area =
+      std::max(weight_scale * area_element(mesh, f, 0, 0, options.weighting, image) / (2.0 * S * S), 1e-30);
+  const size_t Q = rule.size();
+  if (Q == 1) {
+    // The centroid rule (every cell at most a texel across: the density policy's case): the
+    // hat values and the weight are the same for every cell, so only the tap and the slot
+    // values change per cell (230 -> ~80 instructions per cell on spot).
+    const QuadPoint q = rule[0];
+    const float phi0 = 1 - q.s - q.t, phi1 = q.s, phi2 = q.t;
+    const float wf = float(cell_area * q.w), w0 = wf * phi0, w1 = wf * phi1, w2 = wf * phi2;
+    // Row j of cells: up-cell i has slots (B_i, B_i+1, T_i), the inverted cell i (T_i+1, T_i,
+    // B_i+1), with B the slots of row j and T those of row j + 1. Walking i, each slot's sums
+    // stay in registers until its last cell in the row (B_i after up-cell i, T_i after down-cell
+    // i) and each slot value is loaded once. At the centroid every hat is 1/3 (the third one
+    // 1 - 2/3 in float, 3e-8 off, far below the exactness tests' 2e-6), so the three slots share
+    // one weight, applied at the flush: ~100 -> ~60 instructions per cell on spot.
+    const float third = q.s;
+    const f4 W = {w1, w1, w1, w1};
+    const glm::vec2 dx = invS * t1, dy = invS * t2;
+    const glm::vec2 up_offset = q.s * dx + q.t * dy, down_offset = dx + dy - up_offset;
+    const f4 zero = {0, 0, 0, 0};
+    (void)phi0, (void)phi2, (void)w0, (void)w2;
+    for (uint32_t j = 0; j < S; ++j) {
+      const uint32_t cells = S - j;  // up-cells in the row; cells - 1 down-cells
+      float* nb = num + 4 * slot_index(3, S, 0, j);
+      float* nt = num + 4 * slot_index(3, S, 0, j + 1);
+      float* db = den + slot_index(3, S, 0, j);
+      float* dt = den + slot_index(3, S, 0, j + 1);
+      const float* bb = base + 4 * slot_index(3, S, 0, j);
+      const float* bt = base + 4 * slot_index(3, S, 0, j + 1);
+      const glm::vec2 row = t0 + float(j) * dy;
+      f4 Bi = load4(bb), Ti = load4(bt);
+      f4 accB = zero, accT = zero;  // unweighted sums for B_i and T_i so far
+      float dB = 0, dT = 0;
+      for (uint32_t i = 0; i < cells; ++i) {
+        const glm::vec2 corner = row + float(i) * dx;
+        const f4 Bn = load4(bb + 4 * (i + 1));
+        const glm::vec2 pu = corner + up_offset;
+        const f4 vu = fetch_inside4(texels, width, origin, pu.x, pu.y) - third * ((Bi + Bn) + Ti);
+        accB += vu, dB += w1;
+        f4 accBn = vu, accTn = zero, Tn = zero;
+        float dBn = w1, dTn = 0;
+        accT += vu, dT += w1;
+        if (i + 1 < cells) {
+          Tn = load4(bt + 4 * (i + 1));
+          const glm::vec2 pd = corner + down_offset;
+          const f4 vd = fetch_inside4(texels, width, origin, pd.x, pd.y) - third * ((Tn + Ti) + Bn);
+          accTn = vd, dTn = w1;
+          accT += vd, dT += w1;
+          accBn += vd, dBn += w1;
+        }
+        store4(nb + 4 * i, load4(nb + 4 * i) + W * accB), db[i] += dB;
+        store4(nt + 4 * i, load4(nt + 4 * i) + W * accT), dt[i] += dT;
+        Bi = Bn, Ti = Tn, accB = accBn, dB = dBn, accT = accTn, dT = dTn;
+      }
+      store4(nb + 4 * cells, load4(nb + 4 * cells) + W * accB), db[cells] += dB;  // the row's last B slot
+    }
+    return true;
+  }
+  for (uint32_t j = 0; j < S; ++j) {
+    const uint64_t row = slot_index(3, S, 0, j), next = slot_index(3, S, 0, j + 1);
+    for (uint32_t i = 0; i + j < S; ++i) {
+      for (int inverted = 0; inverted < 2; ++inverted) {
+        if (inverted && i + j + 2 > S) continue;
+        uint64_t sl[3];
+        if (!inverted) sl[0] = row + i, sl[1] = row + i + 1, sl[2] = next + i;
+        else sl[0] = next + i + 1, sl[1] = next + i, sl[2] = row + i + 1;
+        const float ci = inverted ? float(i + 1) : float(i), cj = inverted ? float(j + 1) : float(j);
+        const float sign = inverted ? -invS : invS;
+        const glm::vec2 o = t0 + (ci * invS) * t1 + (cj * invS) * t2;
+        const glm::vec2 a = sign * t1, b = sign * t2;
+        const f4 B0 = load4(base + 4 * sl[0]), B1 = load4(base + 4 * sl[1]), B2 = load4(base + 4 * sl[2]);
+        f4 acc0 = {0, 0, 0, 0}, acc1 = acc0, acc2 = acc0;
+        float d[3] = {0, 0, 0};
+        for (size_t q = 0; q < Q; ++q) {
+          const QuadPoint& p = rule[q];
+          const glm::vec2 x = o + p.s * a + p.t * b;
+          const float phi0 = 1 - p.s - p.t, phi1 = p.s, phi2 = p.t;
+          const f4 v = ((fetch_inside4(texels, width, origin, x.x, x.y) - phi0 * B0) - phi1 * B1) - phi2 * B2;
+          const float wf = float(cell_area * p.w);
+          const float w0 = wf * phi0, w1 = wf * phi1, w2 = wf * phi2;
+          acc0 += w0 * v, acc1 += w1 * v, acc2 += w2 * v;
+          d[0] += w0, d[1] += w1, d[2] += w2;
+        }
+        store4(num + 4 * sl[0], load4(num + 4 * sl[0]) + acc0);
+        store4(num + 4 * sl[1], load4(num + 4 * sl[1]) + acc1);
+        store4(num + 4 * sl[2], load4(num + 4 * sl[2]) + acc2);
+        den[sl[0]] += d[0], den[sl[1]] += d[1], den[sl[2]] += d[2];
+      }
+    }
+  }
+  return true;
+}
+
+}  // namespace
 
 void integrate_face(const Mesh& mesh, size_t f, uint32_t S, const Image& image, const SampleOptions& options,
                     const float* base, float* num, float* den, double weight_scale) {
@@ -29,6 +148,10 @@ void integrate_face(const Mesh& mesh, size_t f, uint32_t S, const Image& image, 
   const QuadratureRule rule = face_rule(mesh, f, S, image, options, base == nullptr);
   const float* t0 = mesh.uv(mesh.corner(f, 0));
   const TexelFrame frame = texel_frame(image, t0[0], t0[1]);
+  // (The triangle fast path taps ordinary images only: a normal map's taps are decoded below.)
+  if (size == 3 && base && image.normal_map == NormalMap::None &&
+      residual_triangle_inside(mesh, f, S, image, options, frame, *rule.points, base, num, den, weight_scale))
+    return;
   float c[4];
   // A normal map decodes each tap in the face's tangent frame (before the base is subtracted:
   // the base is already decoded); the branch is per face, ordinary images decode nothing.
@@ -73,18 +196,122 @@ void hat_integrals(SampleContext& ctx, const float* base_slots, std::vector<floa
 }
 
 std::vector<float> sample_area(SampleContext& ctx, std::vector<float>* residual, std::vector<float>* mass_out) {
-  sample_point(ctx);
-  std::vector<float> point_slots(4 * ctx.slot_total());
-  scatter_to_slots(ctx.mesh, ctx.colors, ctx.offsets, ctx.colors.colors.data(), point_slots.data(), ctx.threads);
+  // The seam's point colors first; then one pass over the faces: each face taps its interior
+  // point colors (into a local buffer, fused with the integration: the storage's interior is
+  // written once, not written by a point pass and read back), takes the seam's, integrates the
+  // residual and writes its interior samples (they belong to it alone; fit gets the point colors
+  // and the residual and mass instead); the boundary slots' integrals go to the compact boundary
+  // buffer and are gathered per seam sample after.
+  point_seam(ctx);
+  const Mesh& mesh = ctx.mesh;
+  MeshColors& colors = ctx.colors;
+  const size_t F = mesh.face_count(), N = colors.sample_count();
+  const uint64_t NB = colors.face_base();
+  std::vector<float> point;
+  const bool fit = residual || mass_out;
   std::vector<float> r, mass;
-  hat_integrals(ctx, point_slots.data(), r, mass);
-  std::vector<float> point = ctx.colors.colors;
-  float* c = ctx.colors.colors.data();
-  for (size_t s = 0; s < mass.size(); ++s)
-    if (mass[s] > 0)
-      for (int ch = 0; ch < 4; ++ch) c[4 * s + ch] += r[4 * s + ch] / mass[s];
-  if (residual) *residual = std::move(r);
-  if (mass_out) *mass_out = std::move(mass);
+  if (fit) r.assign(4 * N, 0.0f), mass.assign(N, 0.0f);
+  const std::vector<uint64_t> first = boundary_offsets(mesh, colors);
+  std::unique_ptr<float[]> bnum(new float[4 * first.back() + 4]), bden(new float[first.back() + 1]);
+  float* c = colors.colors.data();
+  // The clamp (ctx.clamp): per channel, NaN to lo; changed channels counted per chunk and summed
+  // in chunk order, so the count does not depend on the thread count.
+  const bool clamp = ctx.clamp && !fit;
+  const f4 L = load4(ctx.clamp_lo), H = load4(ctx.clamp_hi);
+  typedef int i4 __attribute__((vector_size(16)));
+  auto put = [&](float* dst, f4 v, i4& changed) {
+    if (clamp) {
+      const f4 w = v > L ? (v < H ? v : H) : L;
+      changed -= w != v;
+      v = w;
+    }
+    store4(dst, v);
+  };
+  auto total = [](i4 n) { return size_t(n[0]) + size_t(n[1]) + size_t(n[2]) + size_t(n[3]); };
+  const size_t grain = 16;
+  std::vector<size_t> counts((F + grain - 1) / grain + 1, 0);
+  ctx.progress.phase(0.0, 1.0);
+  parallel_for(F, grain, ctx.threads, [&](size_t begin, size_t end) {
+    std::vector<float> base, num, den, pt;
+    i4 changed = {0, 0, 0, 0};
+    for (size_t f = begin; f < end; ++f) {
+      const uint32_t size = mesh.face_size(f), S = level_segments(colors.face_r[f]);
+      const uint64_t n_slots = slot_count(size, S), interior = NB + colors.face_first[f];
+      if (base.size() < 4 * n_slots) base.resize(4 * n_slots), num.resize(4 * n_slots), den.resize(n_slots);
+      const uint64_t n_interior = interior_count(size, S);
+      if (pt.size() < 4 * n_interior) pt.resize(4 * n_interior);
+      point_taps(mesh, colors, ctx.images, f, pt.data(), nullptr);
+      // The face's slot values: interior point taps, boundary ones as slot_value gives them.
+      const float* src = pt.data();
+      for (uint32_t j = 1; j + 1 <= S; ++j) {
+        const uint32_t row = size == 3 ? S - j : S;
+        float* out = base.data() + 4 * slot_index(size, S, 1, j);
+        for (uint32_t i = 1; i < row; ++i, src += 4, out += 4) std::copy(src, src + 4, out);
+      }
+      boundary_values(mesh, colors, f, c, [&](uint32_t k, uint32_t pos, const float* v) {
+        uint32_t i, j;
+        edge_point(size, S, k, pos, &i, &j);
+        std::copy(v, v + 4, base.data() + 4 * slot_index(size, S, i, j));
+      });
+      integrate_face(mesh, f, S, ctx.images[mesh.face_image[f]], ctx.options, base.data(), num.data(), den.data(),
+                     ctx.weight_scale);
+      float* bn = bnum.get() + 4 * first[f];
+      float* bd = bden.get() + first[f];
+      float* dst = c + 4 * interior;
+      const float* p0 = pt.data();
+      for (uint32_t j = 1; j + 1 <= S; ++j) {
+        const uint32_t row = size == 3 ? S - j : S;
+        const uint64_t slot0 = slot_index(size, S, 1, j);
+        for (uint32_t i = 1; i < row; ++i, dst += 4, p0 += 4) {
+          const uint64_t slot = slot0 + (i - 1);
+          const float* n = num.data() + 4 * slot;
+          if (fit) {
+            const size_t s = size_t(dst - c) / 4;
+            for (int ch = 0; ch < 4; ++ch) r[4 * s + ch] = n[ch];
+            mass[s] = den[slot];
+            store4(dst, load4(p0));
+          } else if (den[slot] > 0) {
+            put(dst, load4(p0) + load4(n) / den[slot], changed);
+          } else {
+            put(dst, load4(p0), changed);
+          }
+        }
+      }
+      for (uint32_t k = 0; k < size; ++k)
+        for (uint32_t pos = 0; pos < S; ++pos) {
+          uint32_t i, j;
+          edge_point(size, S, k, pos, &i, &j);
+          const uint64_t slot = slot_index(size, S, i, j), b = uint64_t(k) * S + pos;
+          std::copy(num.data() + 4 * slot, num.data() + 4 * slot + 4, bn + 4 * b);
+          bd[b] = den[slot];
+        }
+    }
+    counts[begin / grain] = total(changed);
+  }, &ctx.progress);
+  ctx.progress.check();
+  // The seam samples: r and mass over [0, NB), then the same Jacobi step as the interior's.
+  std::vector<float> seam_r(fit ? 0 : 4 * NB), seam_mass(fit ? 0 : NB);
+  float* rn = fit ? r.data() : seam_r.data();
+  float* rm = fit ? mass.data() : seam_mass.data();
+  gather_boundary_slots(mesh, colors, first, bnum.get(), bden.get(), rn, rm, ctx.threads);
+  if (!fit) {
+    i4 changed = {0, 0, 0, 0};
+    for (uint64_t s = 0; s < NB; ++s) {
+      f4 v = load4(c + 4 * s);
+      if (rm[s] > 0) v += load4(rn + 4 * s) / rm[s];
+      put(c + 4 * s, v, changed);
+    }
+    counts.back() = total(changed);
+    ctx.clamped = 0;
+    for (size_t n : counts) ctx.clamped += n;
+  } else {
+    point = colors.colors;
+    for (size_t s = 0; s < N; ++s)
+      if (mass[s] > 0)
+        for (int ch = 0; ch < 4; ++ch) c[4 * s + ch] += r[4 * s + ch] / mass[s];
+    if (residual) *residual = std::move(r);
+    if (mass_out) *mass_out = std::move(mass);
+  }
   return point;
 }
 
