@@ -63,6 +63,25 @@ def run(main):
     write()
 
 
+def save_png(folder, name, rgb, data=False):
+    """An 8-bit PNG on disk (rgb: HxWx3 floats in [0, 1], row 0 at the top), loaded back from
+    folder/name.png; data: tagged Non-Color (else sRGB)."""
+    h, w = rgb.shape[:2]
+    img = bpy.data.images.new(name, w, h, alpha=False)
+    px = np.ones((h, w, 4), np.float32)
+    px[:, :, :3] = rgb[::-1]
+    img.pixels.foreach_set(px.ravel())
+    path = os.path.join(folder, name + ".png")
+    img.filepath_raw = path
+    img.file_format = 'PNG'
+    img.save()
+    bpy.data.images.remove(img)
+    img = bpy.data.images.load(path)
+    if data:
+        img.colorspace_settings.name = "Non-Color"
+    return img
+
+
 def textured_material(name, image_path, missing_ok=False):
     from mesh_colors.blender.demo import textured_material as tm
     img = bpy.data.images.load(image_path, check_existing=True) if os.path.exists(image_path) or not missing_ok \

@@ -12,6 +12,7 @@ import os
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import _prelude  # noqa: E402
 from _prelude import ARGS, RESULT, bpy, np, run  # noqa: E402
 
 import mesh_colors  # noqa: E402
@@ -23,21 +24,7 @@ N = 128  # texels per image side
 
 
 def save_png(name, rgb, data):
-    """An 8-bit PNG on disk (rgb HxWx3 in [0, 1], row 0 at the top), loaded; data: Non-Color."""
-    h, w = rgb.shape[:2]
-    img = bpy.data.images.new(name, w, h, alpha=False)
-    px = np.ones((h, w, 4), np.float32)
-    px[:, :, :3] = rgb[::-1]
-    img.pixels.foreach_set(px.ravel())
-    path = os.path.join(WORK, name + ".png")
-    img.filepath_raw = path
-    img.file_format = 'PNG'
-    img.save()
-    bpy.data.images.remove(img)
-    img = bpy.data.images.load(path)
-    if data:
-        img.colorspace_settings.name = "Non-Color"
-    return img
+    return _prelude.save_png(WORK, name, rgb, data)
 
 
 def grid():

@@ -15,6 +15,7 @@ import sys
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import _prelude  # noqa: E402
 from _prelude import ARGS, RESULT, bpy, np, run, snapshot  # noqa: E402
 
 import bmesh  # noqa: E402
@@ -38,18 +39,7 @@ def fresh():
 
 
 def save_png(name, rgb):
-    """An 8-bit sRGB PNG on disk (rgb: HxWx3 floats in [0, 1], row 0 at the top), loaded."""
-    h, w = rgb.shape[:2]
-    img = bpy.data.images.new(name, w, h, alpha=False)
-    px = np.ones((h, w, 4), np.float32)
-    px[:, :, :3] = rgb[::-1]
-    img.pixels.foreach_set(px.ravel())
-    path = os.path.join(WORK, name + ".png")
-    img.filepath_raw = path
-    img.file_format = 'PNG'
-    img.save()
-    bpy.data.images.remove(img)
-    return bpy.data.images.load(path)
+    return _prelude.save_png(WORK, name, rgb)
 
 
 def smooth_texture(n=128, seed=0):
@@ -347,7 +337,9 @@ def case_mapping_texture():
     obj.data.materials.append(material("mapping_texture", img, chain=chain))
     # The maps magnify the texture (fewer texels per face): at the default density one camera
     # measured 39.2 dB (the other 61.7), at density_scale 2 43.6 dB: resolution, not the map.
-    check_and_render("mapping_texture", obj, density_scale=2.0)
+    # The density policy named: the default 'auto' (1.5 samples per texel at most) renders this
+    # magnified texture at 38.3 dB on one camera (issue 13's merge), below the floor.
+    check_and_render("mapping_texture", obj, resolution="density", density_scale=2.0)
 
 
 def case_modifiers():
@@ -431,8 +423,10 @@ def boat(name):
 # lattice: density_scale 8 (Linear) and 32 (Closest, steps blur over one lattice cell: the error
 # falls only linearly with the cell size), and Closest renders with 64 samples (each sample that
 # lands in a blurred band differs by up to a whole step; fewer samples leave that as noise).
-PIXEL = {"pixel_linear": ('Linear', dict(density_scale=8.0), {}),
-         "pixel_closest": ('Closest', dict(density_scale=32.0, max_r=10), dict(samples=64))}
+# (The density policy named: 'auto' keeps at most 1.5 samples per texel, far too few for hard
+# steps: RMSE 33.4 on a 16x16 palette texture, bench/allocation.py's pixel-art row.)
+PIXEL = {"pixel_linear": ('Linear', dict(resolution="density", density_scale=8.0), {}),
+         "pixel_closest": ('Closest', dict(resolution="density", density_scale=32.0, max_r=10), dict(samples=64))}
 
 
 def case_pixel(case):
