@@ -171,10 +171,13 @@ FIGURES = {}
 
 
 def goals():
-    """[(goal_name, met, figures)] of goal 7 from the last run (main() fills FIGURES)."""
+    """[(goal_name, met, figures)] of goal 7 from the last run (main() fills FIGURES); measured
+    now, with the defaults, when nothing ran yet (bench/run.py asks for it)."""
+    if not FIGURES:
+        main([])
     f = FIGURES
     if not f:
-        return []
+        return [("7 convert, .blend, export", False, "the measurement did not finish")]
     files = ", ".join("%s %.1f MB" % (os.path.basename(k), v / 1e6) for k, v in sorted(f["export_files"].items()))
     return [("7 convert <= 30 s", f["convert_seconds"] <= GOALS["convert_seconds"],
              "%.1f s (%d triangles, %d^2 texture, %d samples)" % (f["convert_seconds"], f["triangles"], f["size"], f["samples"])),
@@ -184,8 +187,8 @@ def goals():
                                                    len(f["export_files"]), files))]
 
 
-def main():
-    argv = sys.argv[1:]
+def main(argv=None):
+    argv = sys.argv[1:] if argv is None else list(argv)
     extra = []
     if "--" in argv:
         k = argv.index("--")

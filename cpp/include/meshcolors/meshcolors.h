@@ -290,7 +290,9 @@ enum class Weighting { Texture, Surface };
 
 struct SampleOptions {
   Method method = Method::Area;
-  Policy policy = Policy::Auto;  // levels.cpp and README say why (issue 13: 1.5x texels, RMSE)
+  // Density, not Auto: Auto meets issue 13's 1.5x-texels goal on spot and blub, but renders below
+  // 40 dB where UV slivers or a magnified texture starve faces of samples (README, "Resolution").
+  Policy policy = Policy::Density;
   int fixed_r = 4;             // Policy::Fixed: r for every face
   int max_r = 8;               // cap for Density, ErrorTarget and Auto (<= kMaxLevel)
   double density_scale = 1.0;  // Density: S_f >= scale * longest UV edge in source texels
