@@ -87,13 +87,15 @@ def goals(rows=None):
     get = lambda m, rule, p="": next((r for r in rows if r["model"] == m and r["rule"] == rule and r["param"] == p), None)
     out = []
     # Goal 2: the default policy (SampleOptions()'s resolution) within 1.5x texels and RMSE <= 1.25x density's.
+    # "auto" meets the numbers; it is the default only if SampleOptions() says so (it is not: the
+    # README's "Resolution" gives the renders that keep density the default).
     default = mc.SampleOptions().resolution
-    figs, met = [], default == "auto"
+    figs, met = [f"the default is {default!r}" + ("" if default == "auto" else ", not 'auto'; 'auto' measured")], default == "auto"
     for m in sorted({r["model"] for r in rows}):
         dens, auto = get(m, "density"), get(m, "auto")
         ok = auto["per_texel"] <= 1.5 and auto["rmse"] <= 1.25 * dens["rmse"]
         met &= ok
-        figs.append(f"{m}: default ({default}) {auto['samples']} samples = {auto['per_texel']:.3f}x covered texels, "
+        figs.append(f"{m}: auto {auto['samples']} samples = {auto['per_texel']:.3f}x covered texels, "
                     f"RMSE {auto['rmse']:.3f} (limit {1.25 * dens['rmse']:.3f} = 1.25 x density's {dens['rmse']:.3f} "
                     f"at {dens['per_texel']:.2f}x)")
     out.append(("2: default policy <= 1.5x covered texels, RMSE <= 1.25x area@density", met, "; ".join(figs)))

@@ -183,13 +183,8 @@ FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi) {
     out.unknown = stride != 1;
     return out;
   }
-  const float* t0 = mesh.uv(mesh.corner(f, 0));
-  const TexelFrame frame = texel_frame(image, t0[0], t0[1]);
   glm::vec2 c[4];
-  for (uint32_t k = 0; k < size; ++k) {
-    const float* t = mesh.uv(mesh.corner(f, k));
-    frame.local(image, t[0], t[1], &c[k].x, &c[k].y);
-  }
+  const TexelFrame frame = face_texel_corners(mesh, f, image, c);
   // A texel's cell at the current level: slots, weights, and each slot's face edge and position.
   struct Cell {
     uint32_t t = 0;

@@ -14,13 +14,8 @@ namespace meshcolors {
 void point_taps(const Mesh& mesh, const MeshColors& colors, const Image* images, size_t f, float* interior, float* bnd) {
   const uint32_t size = mesh.face_size(f), S = level_segments(colors.face_r[f]);
   const Image& image = images[mesh.face_image[f]];
-  const float* t0 = mesh.uv(mesh.corner(f, 0));
-  const TexelFrame frame = texel_frame(image, t0[0], t0[1]);
   glm::vec2 c[4];
-  for (uint32_t k = 0; k < size; ++k) {
-    const float* t = mesh.uv(mesh.corner(f, k));
-    frame.local(image, t[0], t[1], &c[k].x, &c[k].y);
-  }
+  const TexelFrame frame = face_texel_corners(mesh, f, image, c);
   glm::vec2 lo = c[0], hi = c[0];
   for (uint32_t k = 1; k < size; ++k) lo = glm::min(lo, c[k]), hi = glm::max(hi, c[k]);
   const float invS = 1.0f / float(S);

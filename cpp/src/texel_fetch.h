@@ -9,6 +9,9 @@
 #include <cstdint>
 #include <cstring>
 
+#include <glm/glm.hpp>
+
+#include "meshcolors/meshcolors.h"
 #include "srgb.h"
 
 namespace meshcolors {
@@ -33,6 +36,18 @@ inline TexelFrame texel_frame(const Image& im, double u, double v) {
   f.x0 = origin(u * im.width - 0.5);
   f.y0 = origin((1.0 - v) * im.height - 0.5);
   return f;
+}
+
+// Face f's frame (its origin the texel under the first corner's UV, so every tap of the face has
+// small local coordinates) and its corners in that frame, c[0 .. face_size).
+inline TexelFrame face_texel_corners(const Mesh& mesh, size_t f, const Image& image, glm::vec2* c) {
+  const float* t0 = mesh.uv(mesh.corner(f, 0));
+  const TexelFrame frame = texel_frame(image, t0[0], t0[1]);
+  for (uint32_t k = 0; k < mesh.face_size(f); ++k) {
+    const float* t = mesh.uv(mesh.corner(f, k));
+    frame.local(image, t[0], t[1], &c[k].x, &c[k].y);
+  }
+  return frame;
 }
 
 inline void fetch_bilinear(const Image& im, const TexelFrame& frame, float lx, float ly, float out[4]) {
