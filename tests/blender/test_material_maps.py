@@ -44,6 +44,14 @@ def test_every_map_converts_into_one_layout(pbr):
     assert pbr["stored_map_max_diff"] <= 2e-3 and pbr["other_map_max_diff"] > 0.05, pbr
     for m in MAPS[1:]:
         assert "pbr " + m.replace(" ", "_") in pbr["export_dirs"], pbr["export_dirs"]
+    # the default files (base.png, atlas.png) for color maps; a data map's are linear, so it gets
+    # chain.exr instead of the core's sRGB-encoded PNGs
+    names = {os.path.dirname(p): set() for p in pbr["export_files"]}
+    for p in pbr["export_files"]:
+        names[os.path.dirname(p)].add(os.path.basename(p))
+    assert names["pbr"] >= {"base.png", "atlas.png"} and names["pbr Emission_Color"] == {"base.png", "atlas.png"}, names
+    for m in ("Roughness", "Metallic", "Normal"):
+        assert names["pbr " + m] == {"chain.exr"}, names
 
 
 def test_no_image_node_reads_the_original_uvs(pbr):

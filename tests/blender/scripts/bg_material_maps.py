@@ -129,6 +129,7 @@ def main():
     RESULT["stored_maps"] = export.stored_maps(obj)
     files = export.export_object(obj, os.path.join(WORK, "mct"))
     RESULT["export_dirs"] = sorted({os.path.basename(os.path.dirname(p)) for p in files})
+    RESULT["export_files"] = sorted(os.path.relpath(p, os.path.join(WORK, "mct")) for p in files)
     # the first map's stored samples give back its level-0 image (export packs from stored data)
     name = RESULT["stored_maps"][0]
     img = bpy.data.images["MC pbr %s" % name]

@@ -52,14 +52,18 @@ def step():
             bpy.context.view_layer.objects.active = obj
             RESULT["before"] = snapshot(obj)
             bpy.ops.ed.undo_push(message="ready")
-            RESULT["invoke"] = list(bpy.ops.mesh_colors.convert('INVOKE_DEFAULT'))
+            # r = 6 (12M samples on spot, about a second in all): at the default density the
+            # faster kernels (issue 13) finish spot's sampling between two polls, so the progress
+            # seen would be one fraction.
+            RESULT["invoke"] = list(bpy.ops.mesh_colors.convert('INVOKE_DEFAULT', method='AREA', resolution='FIXED',
+                                                                fixed_r=6))
             RESULT["running_after_invoke"] = operators.is_converting()
             st["step"] = 1
             return 0.05
         if s == 1:
             watch()
             if operators.is_converting():
-                return 0.05
+                return 0.02
             RESULT["converted"] = snapshot(obj)
             RESULT["last_run"] = bpy.context.scene.mesh_colors.last_run
             RESULT["fractions"] = sorted(set(round(f, 3) for f in st["fractions"]))
