@@ -186,21 +186,47 @@ ColorSpace space_for(py::handle colorspace, NormalMap normal_map) {
   return parse_space(colorspace.cast<std::string>());
 }
 
+// What Image() and Image.read() take besides the pixels, parsed (and refused) before any decoding.
+struct ImageSettings {
+  NormalMap kind = NormalMap::None;
+  bool space_given = false;  // false: Image.read takes the file's own colour space
+  ColorSpace space = ColorSpace::SRGB;
+  Wrap wu = Wrap::Repeat, wv = Wrap::Repeat;
+  Interpolation interp = Interpolation::Linear;
+  FilterSpace fs = FilterSpace::Linear;
+};
+
+ImageSettings image_settings(py::handle colorspace, py::object wrap, const std::string& interpolation,
+                             const std::string& filter_space, py::handle normal_map) {
+  ImageSettings s;
+  s.kind = parse_normal_map(normal_map);
+  s.space_given = !colorspace.is_none() || s.kind != NormalMap::None;
+  s.space = space_for(colorspace, s.kind);
+  if (s.kind != NormalMap::None && s.space == ColorSpace::SRGB) {  // the core's error, raised here
+    Image probe;
+    probe.space = s.space;
+    set_normal_map(probe, s.kind);
+  }
+  parse_wraps(wrap, &s.wu, &s.wv);
+  s.interp = parse_interpolation(interpolation);
+  s.fs = parse_filter_space(filter_space);
+  return s;
+}
+
+// The settings an image takes after its texels (wrap_u and the space went into the decoding).
+void apply_settings(Image& im, const ImageSettings& s) {
+  im.wrap_v = s.wv;
+  set_normal_map(im, s.kind);
+  set_filtering(im, s.interp, s.fs);
+}
+
 Image image_from_array(py::array a, py::object colorspace, py::object wrap,
                        const std::string& interpolation, const std::string& filter_space, py::object normal_map) {
   if (a.ndim() != 2 && a.ndim() != 3) throw Error("an image array must have shape (H, W) or (H, W, C)");
   const int h = int(a.shape(0)), w = int(a.shape(1)), c = a.ndim() == 3 ? int(a.shape(2)) : 1;
-  const NormalMap kind = parse_normal_map(normal_map);
-  const ColorSpace space = space_for(colorspace, kind);
-  if (kind != NormalMap::None && space == ColorSpace::SRGB) {  // the core's error, before any decoding
-    Image probe;
-    probe.space = space;
-    set_normal_map(probe, kind);
-  }
-  Wrap wu, wv;
-  parse_wraps(wrap, &wu, &wv);
-  const Interpolation interp = parse_interpolation(interpolation);
-  const FilterSpace fs = parse_filter_space(filter_space);
+  const ImageSettings s = image_settings(colorspace, wrap, interpolation, filter_space, normal_map);
+  const ColorSpace space = s.space;
+  const Wrap wu = s.wu;
   Image im;
   if (a.dtype().is(py::dtype::of<uint8_t>())) {
     auto u = py::array_t<uint8_t, py::array::c_style | py::array::forcecast>::ensure(a);
@@ -216,10 +242,8 @@ Image image_from_array(py::array a, py::object colorspace, py::object wrap,
     py::gil_scoped_release release;
     im = make_image(f.data(), w, h, c, 0, space, wu);
   }
-  im.wrap_v = wv;
-  set_normal_map(im, kind);
   py::gil_scoped_release release;
-  set_filtering(im, interp, fs);
+  apply_settings(im, s);
   return im;
 }
 
@@ -338,26 +362,11 @@ colorspace None means "srgb", or "linear" for a normal map; "srgb" with a normal
       .def_static("read", [](const std::string& path, py::object colorspace, py::object wrap,
                              const std::string& interpolation, const std::string& filter_space, py::object max_bytes,
                              py::object normal_map) {
-        const NormalMap kind = parse_normal_map(normal_map);
-        ColorSpace space;
-        const ColorSpace* override_space = nullptr;
-        if (!colorspace.is_none() || kind != NormalMap::None)
-          space = space_for(colorspace, kind), override_space = &space;
-        if (kind != NormalMap::None && space == ColorSpace::SRGB) {  // the core's error, before reading
-          Image probe;
-          probe.space = space;
-          set_normal_map(probe, kind);
-        }
-        Wrap wu, wv;
-        parse_wraps(wrap, &wu, &wv);
-        const Interpolation interp = parse_interpolation(interpolation);
-        const FilterSpace fs = parse_filter_space(filter_space);
+        const ImageSettings s = image_settings(colorspace, wrap, interpolation, filter_space, normal_map);
         const size_t limit = byte_limit(max_bytes);
         py::gil_scoped_release release;
-        Image im = read_image(path, override_space, wu, limit);
-        im.wrap_v = wv;
-        set_normal_map(im, kind);
-        set_filtering(im, interp, fs);
+        Image im = read_image(path, s.space_given ? &s.space : nullptr, s.wu, limit);
+        apply_settings(im, s);
         return im;
       }, py::arg("path"), py::arg("colorspace") = py::none(), py::arg("wrap") = "repeat",
          py::arg("interpolation") = "linear", py::arg("filter_space") = "linear", py::arg("max_bytes") = size_t(8) << 30,
