@@ -180,7 +180,10 @@ FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi) {
   out.error.assign(hi + 1, 0.0);
   out.edge_extra.assign(size_t(hi + 1) * (hi + 1) * size, 0.0);
   if (n == 0) {
-    out.unknown = stride != 1;
+    // No texel centre inside (a sliver, e.g. Solidify's rims): nothing says it is flat, and at
+    // r = 0 it would hold its neighbours' shared edges down (array_solidify under auto rendered
+    // 36.2 / 30.8 dB, with this 52.3 / 54.7), so it keeps its density level.
+    out.unknown = true;
     return out;
   }
   glm::vec2 c[4];

@@ -115,6 +115,19 @@ def test_auto_stays_within_its_sample_budget():
     assert set(mc.sample(mesh, [flat], resolution="auto").face_r) == {0}
 
 
+def test_auto_keeps_a_sliver_at_its_density_level():
+    """A face whose UVs cover no texel centre is not known to be flat: at r = 0 it would pull its
+    neighbours' shared edges down (Solidify's rims: array_solidify rendered 30.8 dB that way)."""
+    a, d = 1 + 0.3 / 64, 0.05 / 64  # the sliver's UV strip lies between two rows of texel centres
+    mesh = mc.Mesh(np.float32([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0]]), np.int32([3, 3]),
+                   np.int32([0, 1, 2, 1, 3, 2]), np.float32([[0, 0], [1, 0], [0, 1], [a, 0], [a / 2 + d, a / 2 + d], [0, a]]))
+    image = mc.Image(noise_image(64, 64), "srgb")
+    density = mc.sample(mesh, [image], resolution="density").face_r
+    for policy in ("auto", "rmse:2"):
+        r = mc.sample(mesh, [image], resolution=policy).face_r
+        assert r[1] == density[1] > 0, (policy, list(r), list(density))
+
+
 def test_error_target_lands_near_its_target():
     """The estimate (no trial sampling) against the measured RMSE of the area result."""
     mesh = mc.Mesh(*grid(8))
