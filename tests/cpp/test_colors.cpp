@@ -179,11 +179,8 @@ TEST(Colors, SeamsAreSharedAndContinuous) {
     if (right) d.uvs[2 * c] = 1.9f - p[0], d.uvs[2 * c + 1] = 0.3f + 0.5f * p[1];
   }
   Mesh m = build_mesh(d.input());
-  std::vector<float> px(32 * 32 * 3);
   std::mt19937 rng(7);
-  std::uniform_real_distribution<float> u(0, 1);
-  for (float& v : px) v = u(rng);
-  Image image = make_image(px.data(), 32, 32, 3, 0, ColorSpace::SRGB, Wrap::Repeat);
+  Image image = noise_image(32, 32, 3, rng, ColorSpace::SRGB);
   for (Method method : {Method::Point, Method::Area, Method::Fit}) {
     SampleOptions o;
     o.method = method;
@@ -206,13 +203,9 @@ TEST(Colors, AreaMatchesTheFullSlotReference) {
     for (size_t c = 0; c < d.corners.size(); ++c)  // the right half: another UV island
       if (d.positions[3 * d.corners[c]] > 0.5f && c % 2) d.uvs[2 * c] += 0.01f;
     Mesh m = build_mesh(d.input());
-    std::vector<float> px(48 * 40 * 4);
     std::mt19937 rng(11);
-    std::uniform_real_distribution<float> u(0, 1);
-    for (float& v : px) v = u(rng);
-    Image image = make_image(px.data(), 48, 40, 4, 0, ColorSpace::Linear, Wrap::Repeat);
-    std::vector<uint8_t> r(m.face_count());
-    for (size_t f = 0; f < r.size(); ++f) r[f] = uint8_t(rng() % 5);
+    Image image = noise_image(48, 40, 4, rng, ColorSpace::Linear);
+    std::vector<uint8_t> r = random_levels(m, 5, rng);
     SampleOptions o;
     o.method = Method::Area;
     o.threads = 2;
@@ -243,8 +236,7 @@ TEST(Colors, NonUniformResolutionIsContinuous) {
     MeshData d = grid(5, quads);
     Mesh m = build_mesh(d.input());
     std::mt19937 rng(3);
-    std::vector<uint8_t> r(m.face_count());
-    for (auto& v : r) v = uint8_t(rng() % 5);
+    std::vector<uint8_t> r = random_levels(m, 5, rng);
     MeshColors c = allocate_colors(m, r.data(), size_t(1) << 30);
     fill_random(c, 2);
     for (size_t e = 0; e < m.edge_count(); ++e) {
@@ -264,11 +256,8 @@ TEST(Colors, NonUniformResolutionIsContinuous) {
 TEST(Colors, DeterministicWhateverTheThreadCount) {
   MeshData d = grid(12, false);
   Mesh m = build_mesh(d.input());
-  std::vector<float> px(64 * 64 * 4);
   std::mt19937 rng(5);
-  std::uniform_real_distribution<float> u(0, 1);
-  for (float& v : px) v = u(rng);
-  Image image = make_image(px.data(), 64, 64, 4, 0, ColorSpace::SRGB, Wrap::Repeat);
+  Image image = noise_image(64, 64, 4, rng, ColorSpace::SRGB);
   for (Method method : {Method::Point, Method::Area, Method::Fit}) {
     SampleOptions o;
     o.method = method;

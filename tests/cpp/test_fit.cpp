@@ -19,8 +19,7 @@ TEST(Fit, TriangleMassProductMatchesCellByCell) {
   MeshData d = grid(5, false);
   Mesh m = build_mesh(d.input());
   std::mt19937 rng(11);
-  std::vector<uint8_t> r(m.face_count());
-  for (auto& v : r) v = uint8_t(rng() % 6);
+  std::vector<uint8_t> r = random_levels(m, 6, rng);
   MeshColors colors = allocate_colors(m, r.data(), size_t(1) << 30);
   Image image = affine_image(16, 16);
   SampleOptions o;

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <cmath>
+#include <random>
 #include <vector>
 
 #include "meshcolors/meshcolors.h"
@@ -57,6 +58,22 @@ inline MeshData grid(int n, bool quads, float uv_scale = 1.0f, float uv_offset =
       }
     }
   return m;
+}
+
+// A w x h image of uniform noise in [0, 1) from rng (so a caller that draws more from rng after
+// it gets the same sequence as before).
+inline Image noise_image(int w, int h, int channels, std::mt19937& rng, ColorSpace space) {
+  std::vector<float> px(size_t(w) * h * channels);
+  std::uniform_real_distribution<float> u(0, 1);
+  for (float& v : px) v = u(rng);
+  return make_image(px.data(), w, h, channels, 0, space, Wrap::Repeat);
+}
+
+// A level in [0, levels) per face of m, from rng.
+inline std::vector<uint8_t> random_levels(const Mesh& m, int levels, std::mt19937& rng) {
+  std::vector<uint8_t> r(m.face_count());
+  for (auto& v : r) v = uint8_t(rng() % levels);
+  return r;
 }
 
 // A float linear image whose value is affine in UV: rgb = (a + b u + c v) per channel.
