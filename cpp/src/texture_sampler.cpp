@@ -144,7 +144,7 @@ struct Sampler {
 
   void sample(uint32_t f, float xf, float yf, float lod, bool has_lod, TextureFilter filter, float out[4]) const {
     if (f >= mesh.face_count()) throw Error("sample_texture: face " + std::to_string(f) + " is out of range");
-    if (std::isnan(xf) || std::isnan(yf) || (has_lod && std::isnan(lod))) {
+    if (std::isnan(xf) || std::isnan(yf)) {
       for (int c = 0; c < 4; ++c) out[c] = std::numeric_limits<float>::quiet_NaN();
       return;
     }

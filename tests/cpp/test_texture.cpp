@@ -441,6 +441,31 @@ TEST(Texture, SaturatedColorsForceTheAdjustment) {
   EXPECT_LE(max_seam(mesh, raw, TextureContainer::Chain, false), 1e-5);
 }
 
+// A NaN level of detail reads level 0 (as the header says); NaN coordinates give NaN. The sampler
+// returned NaN for a NaN lod while its own clamp meant level 0: fuzz_image found it
+// (tests/fuzz/corpus/image/regression_nan_lod_pnm).
+TEST(Texture, NanLodReadsLevelZero) {
+  MeshData d = grid(3, false);
+  Mesh mesh = build_mesh(d.input());
+  MeshColorTexture t = pack_texture(mesh, random_colors(mesh, uniform_r(mesh, 2), 4), TextureOptions{});
+  for (TextureContainer c : kContainers) {
+    const std::vector<TextureImage> images = texture_images(t, c);
+    const uint32_t faces[2] = {0, 3};
+    const float coords[4] = {0.2f, 0.3f, 0.5f, 0.1f}, nan_lods[2] = {NAN, NAN}, zero[2] = {0, 0};
+    for (TextureFilter filter : {TextureFilter::Nearest, TextureFilter::Bilinear, TextureFilter::Trilinear}) {
+      float a[8], b[8];
+      sample_texture(mesh, t, images.data(), images.size(), c, faces, coords, nan_lods, 2, filter, a, 1);
+      sample_texture(mesh, t, images.data(), images.size(), c, faces, coords, zero, 2, filter, b, 1);
+      for (int k = 0; k < 8; ++k) EXPECT_EQ(a[k], b[k]) << int(filter);
+    }
+    const float nan_coords[4] = {NAN, 0.3f, 0.5f, 0.1f};
+    float out[8];
+    sample_texture(mesh, t, images.data(), images.size(), c, faces, nan_coords, zero, 2, TextureFilter::Bilinear, out, 1);
+    EXPECT_TRUE(std::isnan(out[0]));
+    EXPECT_TRUE(std::isfinite(out[4]));
+  }
+}
+
 TEST(Texture, TrilinearIsTheBlendOfTwoBilinearLookups) {
   MeshData d = grid(4, false);
   Mesh mesh = build_mesh(d.input());

@@ -198,7 +198,8 @@ std::vector<TextureImage> texture_images_u8(const MeshColorTexture& texture, Tex
 // container (texture_images(), or read back from a file), at least one; `lods` may be null
 // (level 0). Nearest and Bilinear use level clamp(floor(lod + 0.5), 0, levels - 1)
 // (GL_*_MIPMAP_NEAREST), Trilinear blends floor(lod) and the next level by the fraction (lod
-// clamped into [0, levels - 1]). Coordinates outside a face are clamped onto it, like evaluate().
+// clamped into [0, levels - 1]; a NaN lod means level 0). Coordinates outside a face are clamped
+// onto it, like evaluate(); NaN coordinates give NaN.
 // Texels outside an image clamp to its edge. Throws Error on a face out of range.
 void sample_texture(const Mesh& mesh, const MeshColorTexture& texture, const TextureImage* images,
                     size_t image_count, TextureContainer container, const uint32_t* faces,
