@@ -1,10 +1,10 @@
 """Resolution allocation (issue 13, goals 2 and 3): samples against texture-space RMSE for every
 rule tried, on spot and blub (tests/data), area method, 2 threads.
 
-Rules: 'density' (today's default: S_f >= the longest UV edge in texels, a power of two); the
+Rules: 'density' (S_f >= the longest UV edge in texels, a power of two); the
 geometric per-face rule of the issue (S_f = k x sqrt(2 x the face's texels), ceiled to a power of
 two, for several k: face_r passed explicitly); 'rmse:X' (the error-target allocation of
-cpp/src/levels.cpp) for several X; and 'auto' (the default: target_rmse with at most
+cpp/src/levels.cpp) for several X; 'auto' (target_rmse with at most
 sample_budget samples per covered source texel).
 
 Covered source texels: the texel centres the UV faces cover (texture_error's texel count, which
@@ -74,6 +74,7 @@ def run(repeat=3, models=("spot", "blub")):
         add("rmse", "1.25x", resolution=f"rmse:{tol}")
         rows[-1]["target"] = tol
         add("auto", "", resolution="auto")
+        add("default", str(mc.SampleOptions().resolution))  # SampleOptions() as it comes: what goal 2 asks of
         for x in TARGETS:
             add("rmse", x, resolution=f"rmse:{x}")
         for k in GEOMETRIC:
@@ -86,17 +87,16 @@ def goals(rows=None):
     rows = rows if rows is not None else run(repeat=1)
     get = lambda m, rule, p="": next((r for r in rows if r["model"] == m and r["rule"] == rule and r["param"] == p), None)
     out = []
-    # Goal 2: the default policy (SampleOptions()'s resolution) within 1.5x texels and RMSE <= 1.25x density's.
-    # "auto" meets the numbers; it is the default only if SampleOptions() says so (it is not: the
-    # README's "Resolution" gives the renders that keep density the default).
-    default = mc.SampleOptions().resolution
-    figs, met = [f"the default is {default!r}" + ("" if default == "auto" else ", not 'auto'; 'auto' measured")], default == "auto"
+    # Goal 2: the default policy (SampleOptions() with no resolution given) within 1.5x texels and
+    # RMSE <= 1.25x density's.
+    default = str(mc.SampleOptions().resolution)
+    figs, met = [], True
     for m in sorted({r["model"] for r in rows}):
-        dens, auto = get(m, "density"), get(m, "auto")
-        ok = auto["per_texel"] <= 1.5 and auto["rmse"] <= 1.25 * dens["rmse"]
+        dens, d = get(m, "density"), get(m, "default", default)
+        ok = d["per_texel"] <= 1.5 and d["rmse"] <= 1.25 * dens["rmse"]
         met &= ok
-        figs.append(f"{m}: auto {auto['samples']} samples = {auto['per_texel']:.3f}x covered texels, "
-                    f"RMSE {auto['rmse']:.3f} (limit {1.25 * dens['rmse']:.3f} = 1.25 x density's {dens['rmse']:.3f} "
+        figs.append(f"{m}: default ({default}) {d['samples']} samples = {d['per_texel']:.3f}x covered texels, "
+                    f"RMSE {d['rmse']:.3f} (limit {1.25 * dens['rmse']:.3f} = 1.25 x density's {dens['rmse']:.3f} "
                     f"at {dens['per_texel']:.2f}x)")
     out.append(("2: default policy <= 1.5x covered texels, RMSE <= 1.25x area@density", met, "; ".join(figs)))
     # Goal 3: rmse:X achieves X within 20%, and costs less than density.

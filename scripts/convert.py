@@ -33,10 +33,10 @@ def _args():
     # Unset options take the core's defaults (meshcolors.SampleOptions).
     ap.add_argument("--method", choices=("area", "point", "fit"), help="default: the core's (area)")
     ap.add_argument("--resolution",
-                    help="an int r | auto | density | rmse:X (error target, 8-bit sRGB scale); default: the core's (density)")
-    ap.add_argument("--max-r", type=int, help="cap on r for density and rmse:X; default: the core's")
+                    help="an int r | auto | density | rmse:X (error target, 8-bit sRGB scale); default: the core's (auto)")
+    ap.add_argument("--max-r", type=int, help="cap on r for auto, density and rmse:X; default: the core's")
     ap.add_argument("--density-scale", type=float,
-                    help="density: S_f >= scale x texels per face edge; default: the core's (1). Magnified "
+                    help="density (and auto's faces of few texels): S_f >= scale x texels per face edge; default: the core's (1). Magnified "
                     "low-resolution textures (pixel art) need more: 8 for Linear, 32 for Closest")
     ap.add_argument("--threads", type=int, help="0: all cores (default)")
     ap.add_argument("--no-triangulate", action="store_true",

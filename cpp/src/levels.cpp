@@ -1,8 +1,9 @@
 // Resolution policies (SPEC 4): fixed, density (from the source texel density of each face),
 // error target ("rmse:X": the fewest samples whose estimated texture-space RMSE of the mesh is at
-// most X) and auto (the error target under a budget of samples per covered source texel; the
-// default: issue 13 measured density at 4.3-5.1 samples per texel, auto at 0.95 with RMSE within
-// 3% of density's on spot and blub, bench/allocation.py).
+// most X) and auto (the default: the error target under a budget of samples per covered source
+// texel, faces of few texels at their density level; issue 13 measured density at 4.3-5.1
+// samples per texel, auto at 1.25 (spot) and 0.98 (blub) with RMSE within 2% of density's,
+// bench/allocation.py, and >= 40 dB in Cycles on every case of tests/blender/test_real_models.py).
 //
 // The error target estimates each face at every r from one read of its texels (face_curve: the
 // area sampler imitated on them, coarser shared edges and seams included) instead of sampling the
@@ -41,6 +42,14 @@ constexpr int kEdgeLevels = 2;
 // 1.00, 1.04, 1.19, 1.12, 1.12 on blub with 1.0 here (bench/allocation.py): the estimate is
 // about 7% optimistic in RMSE, 1.15 in squared error. Fitted on the two models the bench reports.
 constexpr double kCalibration = 1.15;
+
+// Auto: a face covering fewer texel centres than this keeps its density level. The estimate
+// measures the error at the texel centres only; on a face that holds few of them, what the
+// render shows between them (the interpolated texture, a step at a Clip border) goes unseen.
+// Measured in Cycles (tests/blender/test_real_models.py, faces of 2-32 texels): clip_cubic
+// rendered 40.5 / 33.8 dB under the estimate (texel-centre PSNR 30.5) and 50.5 / 51.0 at density
+// (texel-centre PSNR 31.7); mapping_texture 51.3 / 38.3 against 67.1 / 43.6.
+constexpr double kJudgedTexels = 32;
 
 // Texels per lattice cell the estimate reads at most on coarse levels (face_curve).
 constexpr size_t kTexelsPerCell = 16;
@@ -374,7 +383,10 @@ FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi) {
 class Allocation {
  public:
   static constexpr int kSweeps = 2;
-  Allocation(const Mesh& mesh, const std::vector<FaceCurve>& curves) : mesh_(mesh), curves_(curves) {
+  // held[f] >= 0: face f sits at that level whatever the price (the faces the estimate cannot
+  // judge: see kJudgedTexels).
+  Allocation(const Mesh& mesh, const std::vector<FaceCurve>& curves, const std::vector<int>& held)
+      : mesh_(mesh), curves_(curves), held_(held) {
     r_.assign(mesh.face_count(), 0);
     for (const FaceCurve& c : curves) texels_ += c.texels;
   }
@@ -387,8 +399,8 @@ class Allocation {
     for (size_t f = 0; f < F; ++f) {
       const FaceCurve& c = curves_[f];
       const uint32_t size = mesh_.face_size(f);
-      int best = c.hi;
-      if (!c.unknown) {
+      int best = held_[f];
+      if (best < 0) {
         double best_cost = INFINITY;
         for (int r = 0; r <= c.hi; ++r) {
           const uint32_t S = level_segments(r);
@@ -400,7 +412,7 @@ class Allocation {
     }
     for (int sweep = 0; sweep < sweeps; ++sweep)
       for (size_t f = 0; f < F; ++f) {
-        if (curves_[f].unknown) continue;
+        if (held_[f] >= 0) continue;
         int best = r_[f];
         double best_cost = INFINITY;
         // One level up or down per sweep: the per-face choice is already near, and each
@@ -458,6 +470,7 @@ class Allocation {
 
   const Mesh& mesh_;
   const std::vector<FaceCurve>& curves_;
+  const std::vector<int>& held_;
   std::vector<uint8_t> r_;
   double texels_ = 0;
 };
@@ -517,11 +530,29 @@ void choose_levels_with_progress(const Mesh& mesh, const Image* images, size_t i
     }
   }, &progress);
   progress.check();
-  Allocation alloc(mesh, curves);
+  // Faces the estimate cannot judge keep their density level: no texel centre inside (unknown),
+  // or, under Auto, fewer than kJudgedTexels of them.
+  std::vector<int> held(F, -1);
+  std::vector<uint8_t> top(F, 0);  // each face's highest level: its cap, or the level it is held at
+  double judged_texels = 0;
+  for (size_t f = 0; f < F; ++f) {
+    const FaceCurve& c = curves[f];
+    if (c.unknown || (o.policy == Policy::Auto && c.texels < kJudgedTexels))
+      held[f] = density_level(mesh, f, images[mesh.face_image[f]], o), top[f] = uint8_t(held[f]);
+    else
+      judged_texels += c.texels, top[f] = uint8_t(c.hi);
+  }
+  Allocation alloc(mesh, curves, held);
   // The estimate's squared error against texture_error's on the area result, measured on spot
   // and blub (bench/allocation.py prints both): kCalibration x estimate = measured.
   const double budget = o.target_rmse * o.target_rmse * 3.0 * alloc.texels() / kCalibration;
-  const double max_samples = o.policy == Policy::Auto ? o.sample_budget * alloc.texels() : INFINITY;
+  // Auto's budget counts the judged faces' texels; the held faces' samples come on top.
+  double max_samples = INFINITY;
+  if (o.policy == Policy::Auto) {
+    std::vector<uint8_t> only_held(F, 0);
+    for (size_t f = 0; f < F; ++f) only_held[f] = uint8_t(std::max(held[f], 0));
+    max_samples = o.sample_budget * judged_texels + double(count_samples(mesh, only_held.data()));
+  }
   // Bisection on log lambda: the largest price (fewest samples) whose estimate meets the target
   // and, for Auto, the smallest whose samples fit the budget; the larger of the two wins.
   auto meets = [&](double log2_lambda, int sweeps) {
@@ -556,8 +587,7 @@ void choose_levels_with_progress(const Mesh& mesh, const Image* images, size_t i
     // lowest error the estimate knows; choosing among levels it finds about equal would follow
     // its noise: on spot that cost RMSE 1.19 against 1.09 at the same samples), or, where that
     // passes Auto's sample budget, the cheapest price that fits it.
-    best.resize(F);
-    for (size_t f = 0; f < F; ++f) best[f] = uint8_t(curves[f].hi);
+    best = top;
     if (double(count_samples(mesh, best.data())) > max_samples) {
       double lo = -30, hi = 40;
       for (int it = 0; it < kBisections; ++it) {

@@ -6,7 +6,7 @@ premultiplied RGBA, UV origin bottom-left) are those of SPEC.md and cpp/include/
 
     mesh = meshcolors.Mesh(positions, face_sizes, corner_vertices, corner_uvs)
     image = meshcolors.Image.read("texture.png")
-    colors = meshcolors.sample(mesh, [image])            # area method, density policy
+    colors = meshcolors.sample(mesh, [image])            # area method, auto policy
     meshcolors.texture_error(mesh, [image], colors)      # {'rmse': ..., 'psnr': ...}
 """
 from __future__ import annotations

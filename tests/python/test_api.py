@@ -115,6 +115,18 @@ def test_auto_stays_within_its_sample_budget():
     assert set(mc.sample(mesh, [flat], resolution="auto").face_r) == {0}
 
 
+def test_auto_keeps_faces_of_few_texels_at_their_density_level():
+    """A magnified texture (3 texels per face): the estimate, which reads only texel centres, does
+    not judge such faces, so they keep the density level, outside the budget per texel (in Cycles
+    the 1.5-per-texel budget rendered clip_cubic at 33.8 dB, density 51.0)."""
+    mesh = mc.Mesh(*grid(4))
+    image = mc.Image(noise_image(8, 8), "srgb")
+    density = mc.sample(mesh, [image], resolution="density")
+    auto = mc.sample(mesh, [image], resolution="auto")
+    assert list(auto.face_r) == list(density.face_r) and max(auto.face_r) > 0
+    assert auto.sample_count > 1.5 * mc.texture_error(mesh, [image], auto).texels
+
+
 def test_auto_keeps_a_sliver_at_its_density_level():
     """A face whose UVs cover no texel centre is not known to be flat: at r = 0 it would pull its
     neighbours' shared edges down (Solidify's rims: array_solidify rendered 30.8 dB that way)."""

@@ -45,7 +45,7 @@ def test_every_default_is_the_cpp_one():
     checked = 0
     for name in mc.SampleOptions.fields:
         if name == "resolution":  # policy + fixed_r + target_rmse in C++
-            assert cpp_value(cpp["policy"]) == "density" and o.resolution == "density"
+            assert cpp_value(cpp["policy"]) == "auto" and o.resolution == "auto"
             continue
         assert getattr(o, name) == pytest.approx(cpp_value(cpp[name])), name
         checked += 1
@@ -137,7 +137,7 @@ def test_options_are_values():
     o = mc.SampleOptions(method="fit")
     p = o.replace(max_r=4)
     assert o.max_r == mc.SampleOptions().max_r and p.max_r == 4 and p.method == "fit"
-    assert repr(o).startswith("SampleOptions(method='fit', resolution='density'")
+    assert repr(o).startswith("SampleOptions(method='fit', resolution='auto'")
     assert eval(repr(o), {"SampleOptions": mc.SampleOptions}) == o
     assert o.as_dict()["method"] == "fit" and set(o.as_dict()) == set(mc.SampleOptions.fields)
     t = mc.TextureOptions(max_level=None)

@@ -17,7 +17,7 @@ def _default(name, placeholder):
 
 
 def _resolution_default():
-    r = _default("resolution", "density")
+    r = _default("resolution", "auto")
     return ('FIXED' if isinstance(r, int) else 'RMSE' if str(r).startswith("rmse:") else
             'DENSITY' if r == "density" else 'AUTO')
 

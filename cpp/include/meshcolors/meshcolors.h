@@ -290,9 +290,9 @@ enum class Weighting { Texture, Surface };
 
 struct SampleOptions {
   Method method = Method::Area;
-  // Density, not Auto: Auto meets issue 13's 1.5x-texels goal on spot and blub, but renders below
-  // 40 dB where UV slivers or a magnified texture starve faces of samples (README, "Resolution").
-  Policy policy = Policy::Density;
+  // Auto: 1.25x the covered texels on spot at RMSE 1.08 (density: 5.1x at 1.06), and every case
+  // of tests/blender/test_real_models.py renders >= 40 dB (faces of few texels keep density).
+  Policy policy = Policy::Auto;
   int fixed_r = 4;             // Policy::Fixed: r for every face
   int max_r = 8;               // cap for Density, ErrorTarget and Auto (<= kMaxLevel)
   double density_scale = 1.0;  // Density: S_f >= scale * longest UV edge in source texels

@@ -335,11 +335,12 @@ def case_mapping_texture():
         tree.links.new(uvn.outputs["UV"], vec.inputs["Vector"])
         tree.links.new(vec.outputs["Vector"], first.inputs["Vector"])
     obj.data.materials.append(material("mapping_texture", img, chain=chain))
-    # The maps magnify the texture (fewer texels per face): at the default density one camera
-    # measured 39.2 dB (the other 61.7), at density_scale 2 43.6 dB: resolution, not the map.
-    # The density policy named: the default 'auto' (1.5 samples per texel at most) renders this
-    # magnified texture at 38.3 dB on one camera (issue 13's merge), below the floor.
-    check_and_render("mapping_texture", obj, resolution="density", density_scale=2.0)
+    # The maps magnify the texture (fewer texels per face): at density_scale 1 density measured
+    # 39.2 dB on one camera (the other 61.7), at density_scale 2 43.6 dB: resolution, not the map.
+    # The default 'auto' holds these faces (10-22 texels each) at their density level, so the
+    # scale reaches them too (67.1 / 43.6 dB; auto judging them by its estimate under its budget
+    # of 1.5 samples per texel: 51.3 / 38.3).
+    check_and_render("mapping_texture", obj, density_scale=2.0)
 
 
 def case_modifiers():
@@ -417,16 +418,17 @@ def boat(name):
     return obj
 
 
-# A 16x16 texture magnified on a hull whose faces each cover ~1.5 texels: the default density
+# A 16x16 texture magnified on a hull whose faces each cover ~1.5 texels: density at scale 1
 # (about one lattice cell per texel) cannot follow Linear's kinks at texel centres nor Closest's
 # steps at texel edges (render PSNR 25 and 20 dB, measured), so these cases ask for a denser
 # lattice: density_scale 8 (Linear) and 32 (Closest, steps blur over one lattice cell: the error
 # falls only linearly with the cell size), and Closest renders with 64 samples (each sample that
 # lands in a blurred band differs by up to a whole step; fewer samples leave that as noise).
-# (The density policy named: 'auto' keeps at most 1.5 samples per texel, far too few for hard
-# steps: RMSE 33.4 on a 16x16 palette texture, bench/allocation.py's pixel-art row.)
-PIXEL = {"pixel_linear": ('Linear', dict(resolution="density", density_scale=8.0), {}),
-         "pixel_closest": ('Closest', dict(resolution="density", density_scale=32.0, max_r=10), dict(samples=64))}
+# The default 'auto' holds faces of so few texels at their density level, so density_scale sets
+# them (auto judging them by its estimate under 1.5 samples per texel rendered 22.7 / 22.6 dB
+# Linear and 20.3 / 19.7 Closest).
+PIXEL = {"pixel_linear": ('Linear', dict(density_scale=8.0), {}),
+         "pixel_closest": ('Closest', dict(density_scale=32.0, max_r=10), dict(samples=64))}
 
 
 def case_pixel(case):
