@@ -8,8 +8,9 @@ from conftest import data_file, requires_blender, requires_core, run_blender
 pytestmark = [requires_blender, requires_core]
 
 # Render PSNR floor (8-bit sRGB, masked to the object, 128 px, 16 spp, same seed for both renders).
-# The texture-space error of the density/area conversion is ~44 dB on spot; at 128 px each pixel
-# averages many texels, so the render difference is smaller still. Measured here 50-53 dB on spot.
+# The texture-space error of the default (auto/area) conversion is ~52 dB on spot (density: ~44);
+# at 128 px each pixel averages many texels, so the render difference is smaller still. Measured
+# here 51.8-59.5 dB on spot and 50.4-58.1 on blub under auto (50-53 dB on spot at density).
 # 35 dB (an RMS difference of 4.5/255) leaves room for other renderers' noise while still failing
 # on any real defect: a wrong UV map, an sRGB/linear mix-up (~20 dB) or seams.
 RENDER_PSNR_FLOOR = 35.0

@@ -14,7 +14,7 @@ def main():
     obj = import_obj(ARGS[1])
     obj.data.materials.append(textured_material("source", ARGS[2]))
     if "--no-convert" not in ARGS:
-        RESULT["figures"] = mesh_colors.convert_object(obj)
+        RESULT["figures"] = mesh_colors.convert_object(obj, resolution="density")  # the GUI tests check its r_f 2..7
     RESULT["object"] = obj.name
     bpy.ops.wm.save_as_mainfile(filepath=ARGS[3])
 

@@ -52,7 +52,7 @@ def step():
             bpy.context.view_layer.objects.active = obj
             RESULT["before"] = snapshot(obj)
             bpy.ops.ed.undo_push(message="ready")
-            # r = 6 (12M samples on spot, about a second in all): at the default density the
+            # r = 6 (12M samples on spot, about a second in all): at density the
             # faster kernels (issue 13) finish spot's sampling between two polls, so the progress
             # seen would be one fraction.
             RESULT["invoke"] = list(bpy.ops.mesh_colors.convert('INVOKE_DEFAULT', method='AREA', resolution='FIXED',
