@@ -48,7 +48,10 @@ constexpr double kCalibration = 1.15;
 // render shows between them (the interpolated texture, a step at a Clip border) goes unseen.
 // Measured in Cycles (tests/blender/test_real_models.py, faces of 2-32 texels): clip_cubic
 // rendered 40.5 / 33.8 dB under the estimate (texel-centre PSNR 30.5) and 50.5 / 51.0 at density
-// (texel-centre PSNR 31.7); mapping_texture 51.3 / 38.3 against 67.1 / 43.6.
+// (texel-centre PSNR 31.7); mapping_texture 51.3 / 38.3 against 67.1 / 43.6. The threshold, measured:
+// 16 left mapping_texture at 38.6 dB, 24 passed every case; 32 keeps a margin. Spot's samples per
+// texel at 0 / 16 / 24 / 32 / 48 / 64: 0.95 / 1.02 / 1.10 / 1.25 / 1.52 / 1.85 (RMSE 1.088 .. 1.073);
+// blub's 0.95 .. 1.01 (RMSE 0.747 throughout).
 constexpr double kJudgedTexels = 32;
 
 // Texels per lattice cell the estimate reads at most on coarse levels (face_curve).
