@@ -122,7 +122,7 @@ class SampleOptions:
     """Options of sample(); defaults are the C++ ones. Assignment validates (ValueError)."""
     fields: Tuple[str, ...]
     method: str                 # "area" | "point" | "fit" | "average"
-    resolution: Union[int, str]  # r | "density" | "rmse:X"
+    resolution: Union[int, str]  # r | "auto" (default) | "density" | "rmse:X"
     fixed_r: int
     target_rmse: float
     max_r: int

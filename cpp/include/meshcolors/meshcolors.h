@@ -297,7 +297,7 @@ struct SampleOptions {
   int max_r = 8;               // cap for Density, ErrorTarget and Auto (<= kMaxLevel)
   double density_scale = 1.0;  // Density: S_f >= scale * longest UV edge in source texels
   double target_rmse = 0.85;   // ErrorTarget, Auto: the mesh's texture-space RMSE, 8-bit sRGB scale (normal maps: code scale)
-  double sample_budget = 1.5;  // Auto: at most this many samples per covered source texel
+  double sample_budget = 1.5;  // Auto: at most this many samples per covered source texel of the faces it judges (>= 32 texels)
   double supersample = 1.0;    // area/fit quadrature cells per source texel along a lattice cell
   int max_quadrature = 64;     // cap on quadrature subdivisions per lattice cell edge
   Weighting weighting = Weighting::Texture;
