@@ -5,7 +5,8 @@ Rules: 'density' (S_f >= the longest UV edge in texels, a power of two); the
 geometric per-face rule of the issue (S_f = k x sqrt(2 x the face's texels), ceiled to a power of
 two, for several k: face_r passed explicitly); 'rmse:X' (the error-target allocation of
 cpp/src/levels.cpp) for several X; 'auto' (target_rmse with at most
-sample_budget samples per covered source texel).
+sample_budget samples per covered source texel, faces of few texels at density); and 'default'
+(SampleOptions() as it comes: the row goal 2 judges, labelled with the policy it is).
 
 Covered source texels: the texel centres the UV faces cover (texture_error's texel count, which
 walks for_each_covered_texel). Times: best of --repeat in the same run, choose_levels + sampling.
