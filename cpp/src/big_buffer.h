@@ -34,6 +34,11 @@ void reserve_faulted(std::vector<T>& v, size_t n, int threads) {
   const uintptr_t begin = (reinterpret_cast<uintptr_t>(v.data()) + kPage - 1) & ~(kPage - 1);
   const uintptr_t end = (reinterpret_cast<uintptr_t>(v.data()) + bytes) & ~(kPage - 1);
   if (end <= begin) return;
+#if defined(MADV_HUGEPAGE)
+  // Transparent huge pages where the system leaves them to madvise (Debian's default): one fault
+  // per 2 MiB instead of 512. Advice only: a refusal changes nothing.
+  madvise(reinterpret_cast<void*>(begin), end - begin, MADV_HUGEPAGE);
+#endif
   const size_t pieces = (end - begin + kPiece - 1) / kPiece;
   parallel_for(pieces, 1, threads, [&](size_t p0, size_t p1) {
     const uintptr_t a = begin + p0 * kPiece, b = std::min<uintptr_t>(end, begin + p1 * kPiece);

@@ -2,6 +2,7 @@
 #include <algorithm>
 #include <string>
 
+#include "big_buffer.h"
 #include "lattice.h"
 #include "parallel.h"
 
@@ -20,7 +21,7 @@ size_t count_samples(const Mesh& mesh, const uint8_t* face_r) {
   return n;
 }
 
-MeshColors allocate_colors(const Mesh& mesh, const uint8_t* face_r, size_t max_bytes) {
+MeshColors allocate_colors(const Mesh& mesh, const uint8_t* face_r, size_t max_bytes, int threads) {
   const size_t F = mesh.face_count(), E = mesh.edge_count();
   MeshColors mc;
   mc.vertex_count = mesh.vertex_count;
@@ -44,6 +45,9 @@ MeshColors allocate_colors(const Mesh& mesh, const uint8_t* face_r, size_t max_b
     throw ResourceError("mesh colors would need " + std::to_string(samples) + " samples (" +
                         std::to_string(bytes / double(1 << 30)) + " GiB), over the limit of " +
                         std::to_string(double(max_bytes) / double(1 << 30)) + " GiB; lower the resolution");
+  // The zero fill faulted every 4 KiB page in on one thread: on spot at density (42 MB) that was
+  // about a fifth of the point sampler's time (perf); reserve_faulted takes huge pages instead.
+  reserve_faulted(mc.colors, samples * 4, threads);
   mc.colors.assign(samples * 4, 0.0f);
   return mc;
 }

@@ -50,7 +50,7 @@ MeshColors mip_step(const Mesh& mesh, const MeshColors& fine, const VertexEdges&
   const size_t F = mesh.face_count(), E = mesh.edge_count(), V = mesh.vertex_count;
   std::vector<uint8_t> r(F);
   for (size_t f = 0; f < F; ++f) r[f] = fine.face_r[f] ? fine.face_r[f] - 1 : 0;
-  MeshColors coarse = allocate_colors(mesh, r.data(), ~size_t(0));
+  MeshColors coarse = allocate_colors(mesh, r.data(), ~size_t(0), threads);
   const float* in = fine.colors.data();
   float* out = coarse.colors.data();
   auto edge_sample = [&](size_t e, uint32_t t, uint32_t Se) -> const float* {  // fine edge lattice

@@ -79,7 +79,7 @@ MeshColors run(const Mesh& mesh, const Image* images, size_t image_count, const 
   progress.phase(0, 0);
   progress.report(0, 1);
   progress.check();
-  MeshColors colors = allocate_colors(mesh, face_r, options.max_bytes);
+  MeshColors colors = allocate_colors(mesh, face_r, options.max_bytes, options.threads);
   SampleContext ctx{mesh, images, options, colors, slot_offsets(mesh, colors), {}, progress, options.threads};
   ctx.weight_scale = weight_scale(mesh, images, options.weighting);
   // Point and area work on compact boundary slots (boundary_slots.cpp); the full slot arrays'

@@ -411,7 +411,7 @@ MeshColors lower_largest(const Mesh& mesh, const MeshColors& colors, const Textu
   *lowered = 0;
   for (size_t f = 0; f < F; ++f)
     if (r[f] == top) --r[f], ++*lowered;
-  MeshColors next = allocate_colors(mesh, r.data(), o.max_bytes);
+  MeshColors next = allocate_colors(mesh, r.data(), o.max_bytes, o.threads);
   const MeshColors half = mip_level(mesh, colors, 1, o.threads);
   auto copy = [](const MeshColors& from, uint64_t a, MeshColors& to, uint64_t b, uint64_t n) {
     std::copy(from.colors.begin() + 4 * a, from.colors.begin() + 4 * (a + n), to.colors.begin() + 4 * b);

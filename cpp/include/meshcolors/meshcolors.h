@@ -255,8 +255,9 @@ bool same_topology(const Mesh& a, const Mesh& b);
 size_t count_samples(const Mesh& mesh, const uint8_t* face_r);
 
 // Storage for the given per-face levels (all colors zero). Throws Error on r > kMaxLevel and
-// ResourceError when the samples would need more than max_bytes.
-MeshColors allocate_colors(const Mesh& mesh, const uint8_t* face_r, size_t max_bytes);
+// ResourceError when the samples would need more than max_bytes. `threads` fault the storage's
+// pages in (large storage only); the contents do not depend on it.
+MeshColors allocate_colors(const Mesh& mesh, const uint8_t* face_r, size_t max_bytes, int threads = 1);
 
 enum class Filter { Nearest, Linear };
 
