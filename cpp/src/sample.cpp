@@ -82,9 +82,9 @@ MeshColors run(const Mesh& mesh, const Image* images, size_t image_count, const 
   MeshColors colors = allocate_colors(mesh, face_r, options.max_bytes);
   SampleContext ctx{mesh, images, options, colors, slot_offsets(mesh, colors), {}, progress, options.threads};
   ctx.weight_scale = weight_scale(mesh, images, options.weighting);
-  // Point and area work on compact boundary slots (boundary_slots.cpp); the full slot arrays'
-  // gather map is built for the methods that still use it.
-  if (options.method == Method::Fit || options.method == Method::Average)
+  // Point, area and fit work on compact boundary slots (boundary_slots.cpp); the full slot
+  // arrays' gather map is built for the method that still uses it.
+  if (options.method == Method::Average)
     ctx.gather = build_boundary_gather(mesh, colors, ctx.offsets, options.threads);
   progress.report(0, 1);
   progress.check();
@@ -112,12 +112,12 @@ MeshColors run(const Mesh& mesh, const Image* images, size_t image_count, const 
     float* c = colors.colors.data();
     for (size_t s = 0; s < mass.size(); ++s)
       for (int ch = 0; ch < 4; ++ch) c[4 * s + ch] = mass[s] > 0 ? b[4 * s + ch] / mass[s] : 0.0f;
-  } else {  // fit: M c = b with b = M c_point + residual, solved from the area colors
+  } else {  // fit: M c = b with b = M c_point + residual, solved from the point colors
     step(0, 0.5);
     std::vector<float> residual, mass;
-    std::vector<float> point = sample_area(ctx, &residual, &mass);
+    sample_area(ctx, &residual, &mass);
     step(0.5, 0.95);
-    sample_fit(ctx, point, residual, mass, stats);
+    sample_fit(ctx, residual, mass, stats);
     clamp_to_source_range(ctx, stats);
   }
   progress.check();

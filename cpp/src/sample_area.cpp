@@ -304,11 +304,7 @@ std::vector<float> sample_area(SampleContext& ctx, std::vector<float>* residual,
     counts.back() = total(changed);
     ctx.clamped = 0;
     for (size_t n : counts) ctx.clamped += n;
-  } else {
-    point = colors.colors;
-    for (size_t s = 0; s < N; ++s)
-      if (mass[s] > 0)
-        for (int ch = 0; ch < 4; ++ch) c[4 * s + ch] += r[4 * s + ch] / mass[s];
+  } else {  // fit: the point colors stay in the storage (sample_fit starts from them)
     if (residual) *residual = std::move(r);
     if (mass_out) *mass_out = std::move(mass);
   }

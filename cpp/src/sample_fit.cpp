@@ -4,6 +4,21 @@
 // range. Yuksel et al. 2010 fit colors by least squares; CG is the standard solver for mass-matrix
 // systems. CG starts from the point colors with area's correction as its first direction (so its
 // first iterate is area's, optimally scaled), which makes b - M x free at the start.
+//
+// One pass over the samples per iteration (issue 13: fit at <= 2x area). CG's vectors (x, r, p,
+// Ap: 42 MB each on spot at density) do not fit in cache, so its cost is the passes over them
+// (15.5 GB/s on this machine: 2.7 ms per vector read or written). Textbook CG makes two per
+// iteration (the product p -> Ap, then x += a p, r -= a Ap and the dots): 12 vector streams.
+// Here each iteration's pointwise step (x += a p, r -= a Ap, p = D^-1 r + b p) runs in the same
+// face-by-face pass as the next product, on the face's samples while they are in cache, which
+// needs b before r's new dot products are summed: b comes from the recurrence
+//     r'.D^-1 r' = r.D^-1 r - 2a Ap.D^-1 r + a^2 Ap.D^-1 Ap   (likewise r'.r' for the stopping test)
+// with the dots of Ap summed in the pass that produced it (Chronopoulos and Gear 1989, "s-step
+// iterative methods for symmetric linear systems", their one-reduction CG, in the recurrence form
+// of Meurant 1987). The true r.D^-1 r and r.r of the updated r are summed in the same pass and
+// replace the recurrence's for a and the next step, so rounding does not accumulate. The last
+// iteration, known converged from the recurrence, only adds a p to x.
+//
 // Why one grid and no multilevel solver over the mip levels (issue 13 asked for one): the lumped
 // mass is spectrally equivalent to M independently of the lattice spacing (D^-1 M has its spectrum
 // in [1/4, 1] on flat triangles, so CG gains a factor <= 1/3 per step), and the slow end of that
@@ -15,8 +30,10 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <memory>
 
 #include "sampling.h"
+#include "texel_fetch.h"
 
 namespace meshcolors {
 
@@ -24,282 +41,342 @@ namespace {
 
 using Vec4d = std::array<double, 4>;
 
-// y = M x for all samples. Face by face: the face's slot values (interior samples straight from x,
-// boundary slots through the edges, as scatter_to_slots) into a small buffer of the thread's,
-// the local product, the interior results straight into y; only the boundary slots' results go
-// to the global slot buffer ys, which the boundary gather (gather_from_slots' first half) sums
-// onto the shared vertex and edge samples. No global copy of the slot values and no copy of the
-// interior back from slots: on spot at density, scatter + gather cost 35 ms of a 76 ms product.
-// With `face_dot` (one per face), also each face's share of x.(M x): x^T M x = (P x)^T M_faces
-// (P x), the face-local slot values against their products, so CG's p.Ap needs no pass of its own.
-// With `update`, x is first replaced by CG's next direction, x = D^-1 r + beta x (vertex and edge
-// samples in a pass of their own, each face's interior while it is read), which saves CG a pass
-// over all samples per iteration.
-struct DirectionUpdate {
-  const float* r;
-  const float* inv_mass;
-  float beta[4];
+// The sums one pass collects, per channel. Those of the pointwise step are of the updated r (and
+// of the lumped right-hand side on the first pass); the others of the new direction p and Ap = M p.
+enum Dot { kRZ, kRR, kBB, kPAP, kAZ, kAIA, kAR, kAA, kDots };
+using Dots = std::array<Vec4d, kDots>;
+constexpr size_t kBlock = 256;  // samples per float partial sum (then double)
+
+// CG's pointwise step on samples [begin, end), before their product. First pass (first = true):
+// `mass` holds the lumped mass, inverted in place, and p = D^-1 r; later: x += a p, r -= a Ap,
+// p = D^-1 r + b p. Sums r.D^-1 r, r.r (and on the first pass |D x + r|^2, the lumped b).
+// The sums are of sigma r and sigma Ap, sigma a power of two near 1 / (largest lumped mass): r and
+// Ap scale with the mass (1e-18 with surface weighting on a mesh 1e-8 across), and their squares
+// would underflow float (rr fell below 1e-38 there); scaled, every sum is sigma or sigma^2 times
+// the true one, which the ratios CG takes (a, b, |r| / |b|) do not see.
+struct Step {
+  bool first = true;
+  float sigma = 1;
+  f4 alpha = {0, 0, 0, 0}, beta = {0, 0, 0, 0};
 };
-void apply_mass(SampleContext& ctx, std::vector<float>& x, std::vector<float>& y, std::vector<float>& ys,
-                Vec4d* face_dot = nullptr, const DirectionUpdate* update = nullptr) {
+inline void step_samples(const Step& st, size_t begin, size_t end, float* x, float* r, float* inv_mass, float* p,
+                         const float* Ap, Dots& d) {
+  for (size_t b0 = begin; b0 < end; b0 += kBlock) {  // float sums per block, double across blocks
+    f4 rz = {0, 0, 0, 0}, rr = rz, bb = rz;
+    for (size_t s = b0, b1 = std::min(end, b0 + kBlock); s < b1; ++s) {
+      f4 R = load4(r + 4 * s), P;
+      float inv;
+      if (st.first) {
+        const float m = inv_mass[s];
+        inv = m > 0 ? 1.0f / m : 0.0f;
+        inv_mass[s] = inv;
+        const f4 lumped = st.sigma * (m * load4(x + 4 * s) + R);
+        bb += lumped * lumped;
+        P = R * inv;
+      } else {
+        inv = inv_mass[s];
+        const f4 Po = load4(p + 4 * s);
+        store4(x + 4 * s, load4(x + 4 * s) + st.alpha * Po);
+        R -= st.alpha * load4(Ap + 4 * s);
+        store4(r + 4 * s, R);
+        P = R * inv + st.beta * Po;
+      }
+      store4(p + 4 * s, P);
+      const f4 Rs = st.sigma * R;
+      rz += Rs * (R * inv), rr += Rs * Rs;
+    }
+    for (int c = 0; c < 4; ++c) d[kRZ][c] += rz[c], d[kRR][c] += rr[c], d[kBB][c] += bb[c];
+  }
+}
+
+// The dots of the new direction on samples [begin, end), once their Ap is complete.
+inline void direction_dots(float sigma, size_t begin, size_t end, const float* r, const float* inv_mass,
+                           const float* p, const float* Ap, Dots& d) {
+  for (size_t b0 = begin; b0 < end; b0 += kBlock) {
+    f4 pap = {0, 0, 0, 0}, az = pap, aia = pap, ar = pap, aa = pap;
+    for (size_t s = b0, b1 = std::min(end, b0 + kBlock); s < b1; ++s) {
+      const f4 A0 = load4(Ap + 4 * s), A = sigma * A0, R = load4(r + 4 * s), AI = A * inv_mass[s];
+      pap += load4(p + 4 * s) * A, az += AI * R, aia += AI * A0, ar += A * (sigma * R), aa += A * A;
+    }
+    for (int c = 0; c < 4; ++c)
+      d[kPAP][c] += pap[c], d[kAZ][c] += az[c], d[kAIA][c] += aia[c], d[kAR][c] += ar[c], d[kAA][c] += aa[c];
+  }
+}
+
+// Per-solve buffers of the product: the compact boundary slots (boundary_slots.cpp) that carry
+// each face's boundary results to the shared vertex and edge samples.
+struct Boundary {
+  std::vector<uint64_t> first;   // boundary_offsets()
+  std::vector<float> out, zero;  // 4 per boundary slot: the products; 1 per slot: zeros (no mass)
+  std::vector<float> den;        // gather_boundary_slots' mass output, unused
+  Boundary(const Mesh& mesh, const MeshColors& colors)
+      : first(boundary_offsets(mesh, colors)), out(4 * first.back()), zero(first.back()), den(colors.face_base()) {}
+};
+
+// Face f's part of Ap = M p: its interior samples' products into Ap (they belong to it alone), its
+// boundary slots' into b.out; `in` and `out` are the thread's buffers. Triangles (flat: every cell
+// has the mass A/12 [2 1 1; 1 2 1; 1 1 2]) as a stencil over the interior, the cells along the
+// boundary one by one; quads cell by cell with the Gauss rule.
+void face_product(SampleContext& ctx, size_t f, const float* p, float* Ap, Boundary& b, std::vector<float>& in,
+                  std::vector<float>& out) {
   const Mesh& mesh = ctx.mesh;
   const MeshColors& colors = ctx.colors;
-  auto next_direction = [&](size_t s) {
-    for (int c = 0; c < 4; ++c)
-      x[4 * s + c] = update->r[4 * s + c] * update->inv_mass[s] + update->beta[c] * x[4 * s + c];
-  };
-  if (update)
-    parallel_for(colors.face_base(), 4096, ctx.threads, [&](size_t begin, size_t end) {
-      for (size_t s = begin; s < end; ++s) next_direction(s);
-    });
-  parallel_for(mesh.face_count(), 64, ctx.threads, [&](size_t begin, size_t end) {
-    std::vector<float> local_in, local_out;
-    for (size_t f = begin; f < end; ++f) {
-      const uint32_t size = mesh.face_size(f), S = level_segments(colors.face_r[f]);
-      const uint64_t n_slots = slot_count(size, S);
-      local_in.resize(4 * n_slots);
-      local_out.assign(4 * n_slots, 0.0f);
-      size_t interior_sample = colors.face_base() + colors.face_first[f];
-      const float* interior_in = x.data() + 4 * interior_sample;
-      float* interior_out = y.data() + 4 * (colors.face_base() + colors.face_first[f]);
-      {
-        float* o = local_in.data();
-        for (uint32_t j = 0; j <= S; ++j) {
-          const uint32_t row = size == 3 ? S - j : S;
-          for (uint32_t i = 0; i <= row; ++i, o += 4) {
-            uint32_t k, pos;
-            if (boundary_position(size, S, i, j, &k, &pos)) {
-              slot_value(mesh, colors, x.data(), f, i, j, o);
-            } else {
-              if (update) next_direction(interior_sample++);
-              for (int c = 0; c < 4; ++c) o[c] = interior_in[c];
-              interior_in += 4;
-            }
-          }
-        }
-      }
-      const float* __restrict in = local_in.data();
-      float* __restrict out = local_out.data();
-      auto cell = [&](const uint64_t* s, int n, const double* m) {  // m: n x n local mass
-        for (int a = 0; a < n; ++a)
-          for (int b = 0; b < n; ++b) {
-            const float w = float(m[a * n + b]);
-            for (int c = 0; c < 4; ++c) out[4 * s[a] + c] += w * in[4 * s[b] + c];
-          }
-      };
-      uint64_t s[4];
-      const Weighting weighting = ctx.options.weighting;
-      const Image& image = ctx.images[mesh.face_image[f]];
-      if (size == 3) {
-        // Flat triangle: every cell has the mass A/12 [2 1 1; 1 2 1; 1 1 2], so a cell adds
-        // A/12 (2 x_a + x_b + x_c) to each corner a. An interior slot lies in six cells, which sum
-        // to A/6 (6 x + its six neighbours): written once per slot as a stencil; only the cells
-        // along the face boundary add to the boundary slots one by one. (Spot at density: the
-        // cell-by-cell version took 41 ms per product, 1 thread.)
-        const float A = float(
-            std::max(ctx.weight_scale * area_element(mesh, f, 0, 0, weighting, image) / (2.0 * S * S), 1e-30) / 12.0);
-        const float A2 = 2 * A;
-        for (uint32_t j = 1; j + 1 < S; ++j) {
-          const float* __restrict rm = in + 4 * slot_index(3, S, 0, j - 1);
-          const float* __restrict r0 = in + 4 * slot_index(3, S, 0, j);
-          const float* __restrict rp = in + 4 * slot_index(3, S, 0, j + 1);
-          float* __restrict o = out + 4 * slot_index(3, S, 0, j);
-          for (uint32_t i = 1; i + j < S; ++i)
-            for (int k = 0; k < 4; ++k) {
-              const uint32_t c = 4 * i + k;
-              o[c] = A2 * (6 * r0[c] + ((r0[c - 4] + r0[c + 4]) + (rm[c] + rm[c + 4]) + (rp[c] + rp[c - 4])));
-            }
-        }
-        auto on_boundary = [S](uint32_t i, uint32_t j) { return i == 0 || j == 0 || i + j == S; };
-        auto cell3 = [&](const uint32_t (&ij)[3][2]) {
-          uint64_t sl[3];
-          float sum[4] = {0, 0, 0, 0};
-          for (int a = 0; a < 3; ++a) {
-            sl[a] = slot_index(3, S, ij[a][0], ij[a][1]);
-            for (int k = 0; k < 4; ++k) sum[k] += in[4 * sl[a] + k];
-          }
-          for (int a = 0; a < 3; ++a)
-            if (on_boundary(ij[a][0], ij[a][1]))
-              for (int k = 0; k < 4; ++k) out[4 * sl[a] + k] += A * (sum[k] + in[4 * sl[a] + k]);
-        };
-        auto upright = [&](uint32_t i, uint32_t j) { cell3({{i, j}, {i + 1, j}, {i, j + 1}}); };
-        auto inverted = [&](uint32_t i, uint32_t j) { cell3({{i + 1, j + 1}, {i, j + 1}, {i + 1, j}}); };
-        // The cells with a boundary corner: all of row 0, then the first and last of each row.
-        for (uint32_t i = 0; i < S; ++i) upright(i, 0);
-        for (uint32_t i = 0; i + 1 < S; ++i) inverted(i, 0);
-        for (uint32_t j = 1; j < S; ++j) {
-          const uint32_t n = S - j;  // upright cells i < n, inverted i < n - 1
-          upright(0, j);
-          if (n > 1) upright(n - 1, j);
-          if (n > 1) inverted(0, j);
-          if (n > 2) inverted(n - 2, j);
-        }
-      } else {
-        static const std::vector<QuadPoint> gauss = quad_gauss_rule();
-        for (uint32_t j = 0; j < S; ++j)
-          for (uint32_t i = 0; i < S; ++i) {
-            s[0] = slot_index(4, S, i, j), s[1] = slot_index(4, S, i + 1, j);
-            s[2] = slot_index(4, S, i + 1, j + 1), s[3] = slot_index(4, S, i, j + 1);
-            double m[16] = {0};
-            for (const QuadPoint& q : gauss) {
-              const double x = (i + q.s) / double(S), yv = (j + q.t) / double(S);
-              const double J =
-                  std::max(ctx.weight_scale * area_element(mesh, f, x, yv, weighting, image) / (double(S) * S), 1e-30) *
-                  q.w;
-              const double phi[4] = {(1 - q.s) * (1 - q.t), q.s * (1 - q.t), q.s * q.t, (1 - q.s) * q.t};
-              for (int a = 0; a < 4; ++a)
-                for (int b = 0; b < 4; ++b) m[a * 4 + b] += J * phi[a] * phi[b];
-            }
-            cell(s, 4, m);
-          }
-      }
-      if (face_dot) {
-        Vec4d d{0, 0, 0, 0};
-        for (uint64_t k = 0; k < n_slots; ++k)
-          for (int c = 0; c < 4; ++c) d[c] += double(in[4 * k + c]) * out[4 * k + c];
-        face_dot[f] = d;
-      }
-      float* slots_out = ys.data() + 4 * ctx.offsets[f];
-      const float* o = out;
-      for (uint32_t j = 0; j <= S; ++j) {
-        const uint32_t row = size == 3 ? S - j : S;
-        for (uint32_t i = 0; i <= row; ++i, o += 4, slots_out += 4) {
-          uint32_t k, pos;
-          float* dst = interior_out;
-          if (boundary_position(size, S, i, j, &k, &pos))
-            dst = slots_out;
-          else
-            interior_out += 4;
-          for (int c = 0; c < 4; ++c) dst[c] = o[c];
-        }
+  const uint32_t size = mesh.face_size(f), S = level_segments(colors.face_r[f]);
+  const uint64_t n_slots = slot_count(size, S), interior = colors.face_base() + colors.face_first[f];
+  if (in.size() < 4 * n_slots) in.resize(4 * n_slots), out.resize(4 * n_slots);
+  // The face's slot values: interior rows copied from p (each row contiguous there), boundary slots
+  // as slot_value gives them (boundary_values: the edge lookups once per edge).
+  for (uint32_t j = 1; j < S; ++j) {
+    const uint32_t row = size == 3 ? S - j : S;
+    if (row < 2) break;
+    const float* src = p + 4 * (interior + interior_index(size, S, 1, j));
+    std::copy(src, src + 4 * (row - 1), in.data() + 4 * slot_index(size, S, 1, j));
+  }
+  boundary_values(mesh, colors, f, p, [&](uint32_t k, uint32_t pos, const float* v) {
+    uint32_t i, j;
+    edge_point(size, S, k, pos, &i, &j);
+    std::copy(v, v + 4, in.data() + 4 * slot_index(size, S, i, j));
+  });
+  const float* __restrict I = in.data();
+  float* __restrict O = out.data();
+  const Weighting weighting = ctx.options.weighting;
+  const Image& image = ctx.images[mesh.face_image[f]];
+  if (size == 3) {
+    // An interior slot lies in six cells, which sum to A/6 (6 x + its six neighbours): written once
+    // per slot as a stencil, straight into Ap; only the cells along the face boundary add to the
+    // boundary slots one by one. (Spot at density: the cell-by-cell version took 41 ms per product.)
+    const float A = float(
+        std::max(ctx.weight_scale * area_element(mesh, f, 0, 0, weighting, image) / (2.0 * S * S), 1e-30) / 12.0);
+    const float A2 = 2 * A;
+    for (uint32_t j = 1; j + 1 < S; ++j) {
+      const float* __restrict rm = I + 4 * slot_index(3, S, 0, j - 1);
+      const float* __restrict r0 = I + 4 * slot_index(3, S, 0, j);
+      const float* __restrict rp = I + 4 * slot_index(3, S, 0, j + 1);
+      float* __restrict o = Ap + 4 * (interior + interior_index(3, S, 1, j)) - 4;  // o + 4 i: slot (i, j)
+      // Four channels as one f4 (the scalar loop did not vectorize: 2x the time of the pass).
+      f4 left = load4(r0), mid = load4(r0 + 4), up = load4(rm + 4);
+      for (uint32_t i = 1; i + j < S; ++i) {
+        const f4 right = load4(r0 + 4 * (i + 1)), up_right = load4(rm + 4 * (i + 1));
+        store4(o + 4 * i, A2 * (6 * mid + ((left + right) + (up + up_right) + (load4(rp + 4 * i) + load4(rp + 4 * (i - 1))))));
+        left = mid, mid = right, up = up_right;
       }
     }
-  });
-  // Vertex and edge samples: the sum of their boundary slots' results, in the gather's fixed order.
-  const BoundaryGather& g = ctx.gather;
-  parallel_for(colors.face_base(), 4096, ctx.threads, [&](size_t begin, size_t end) {
-    for (size_t s = begin; s < end; ++s) {
-      double acc[4] = {0, 0, 0, 0};
-      for (uint64_t e = g.first[s]; e < g.first[s + 1]; ++e) {
-        const float* in = ys.data() + 4 * g.slot[e];
-        for (int c = 0; c < 4; ++c) acc[c] += double(g.weight[e]) * in[c];
+    for (uint32_t k = 0; k < 3; ++k)
+      for (uint32_t pos = 0; pos < S; ++pos) {
+        uint32_t i, j;
+        edge_point(3, S, k, pos, &i, &j);
+        const uint64_t sl = slot_index(3, S, i, j);
+        std::fill(O + 4 * sl, O + 4 * sl + 4, 0.0f);
       }
-      for (int c = 0; c < 4; ++c) y[4 * s + c] = float(acc[c]);
+    auto on_boundary = [S](uint32_t i, uint32_t j) { return i == 0 || j == 0 || i + j == S; };
+    auto cell3 = [&](const uint32_t (&ij)[3][2]) {
+      uint64_t sl[3];
+      float sum[4] = {0, 0, 0, 0};
+      for (int a = 0; a < 3; ++a) {
+        sl[a] = slot_index(3, S, ij[a][0], ij[a][1]);
+        for (int k = 0; k < 4; ++k) sum[k] += I[4 * sl[a] + k];
+      }
+      for (int a = 0; a < 3; ++a)
+        if (on_boundary(ij[a][0], ij[a][1]))
+          for (int k = 0; k < 4; ++k) O[4 * sl[a] + k] += A * (sum[k] + I[4 * sl[a] + k]);
+    };
+    auto upright = [&](uint32_t i, uint32_t j) { cell3({{i, j}, {i + 1, j}, {i, j + 1}}); };
+    auto inverted = [&](uint32_t i, uint32_t j) { cell3({{i + 1, j + 1}, {i, j + 1}, {i + 1, j}}); };
+    // The cells with a boundary corner: all of row 0, then the first and last of each row.
+    for (uint32_t i = 0; i < S; ++i) upright(i, 0);
+    for (uint32_t i = 0; i + 1 < S; ++i) inverted(i, 0);
+    for (uint32_t j = 1; j < S; ++j) {
+      const uint32_t n = S - j;  // upright cells i < n, inverted i < n - 1
+      upright(0, j);
+      if (n > 1) upright(n - 1, j);
+      if (n > 1) inverted(0, j);
+      if (n > 2) inverted(n - 2, j);
     }
-  });
+  } else {
+    static const std::vector<QuadPoint> gauss = quad_gauss_rule();
+    std::fill(O, O + 4 * n_slots, 0.0f);
+    for (uint32_t j = 0; j < S; ++j)
+      for (uint32_t i = 0; i < S; ++i) {
+        const uint64_t s[4] = {slot_index(4, S, i, j), slot_index(4, S, i + 1, j), slot_index(4, S, i + 1, j + 1),
+                               slot_index(4, S, i, j + 1)};
+        double m[16] = {0};
+        for (const QuadPoint& q : gauss) {
+          const double x = (i + q.s) / double(S), yv = (j + q.t) / double(S);
+          const double J =
+              std::max(ctx.weight_scale * area_element(mesh, f, x, yv, weighting, image) / (double(S) * S), 1e-30) *
+              q.w;
+          const double phi[4] = {(1 - q.s) * (1 - q.t), q.s * (1 - q.t), q.s * q.t, (1 - q.s) * q.t};
+          for (int a = 0; a < 4; ++a)
+            for (int c = 0; c < 4; ++c) m[a * 4 + c] += J * phi[a] * phi[c];
+        }
+        for (int a = 0; a < 4; ++a)
+          for (int c = 0; c < 4; ++c) {
+            const float w = float(m[a * 4 + c]);
+            for (int k = 0; k < 4; ++k) O[4 * s[a] + k] += w * I[4 * s[c] + k];
+          }
+      }
+    for (uint32_t j = 1; j < S; ++j) {
+      const float* src = O + 4 * slot_index(4, S, 1, j);
+      std::copy(src, src + 4 * (S - 1), Ap + 4 * (interior + interior_index(4, S, 1, j)));
+    }
+  }
+  float* bo = b.out.data() + 4 * b.first[f];
+  for (uint32_t k = 0; k < size; ++k)
+    for (uint32_t pos = 0; pos < S; ++pos) {
+      uint32_t i, j;
+      edge_point(size, S, k, pos, &i, &j);
+      const float* o = O + 4 * slot_index(size, S, i, j);
+      std::copy(o, o + 4, bo + 4 * (uint64_t(k) * S + pos));
+    }
 }
 
 // Per-channel sums over fixed chunks of kChunk samples, each chunk's partial summed in chunk
 // order, so every reduction is the same for any thread count.
 constexpr size_t kChunk = 4096;
-
-template <int K, class Body>  // body(begin, end, std::array<Vec4d, K>& sums): one chunk's partials
-std::array<Vec4d, K> reduce(size_t N, int threads, const Body& body) {
+template <class Body>  // body(begin, end, Dots& sums): one chunk's partials
+Dots reduce(size_t N, int threads, const Body& body) {
   const size_t chunks = (N + kChunk - 1) / kChunk;
-  std::vector<std::array<Vec4d, K>> partial(chunks);
+  std::vector<Dots> partial(chunks);
   parallel_for(chunks, 1, threads, [&](size_t cb, size_t ce) {
     for (size_t c = cb; c < ce; ++c) {
       partial[c] = {};
       body(c * kChunk, std::min(N, (c + 1) * kChunk), partial[c]);
     }
   });
-  std::array<Vec4d, K> sum = {};
-  for (const auto& p : partial)
-    for (int i = 0; i < K; ++i)
+  Dots sum = {};
+  for (const Dots& p : partial)
+    for (int i = 0; i < kDots; ++i)
       for (int k = 0; k < 4; ++k) sum[i][k] += p[i][k];
   return sum;
+}
+
+// One pass of CG: the pointwise step, then Ap = M p and the new direction's dots. Vertex and edge
+// samples (shared between faces) are stepped first in a pass of their own; each face steps its
+// interior samples (contiguous in the storage) just before its product reads them. Sums per face
+// in face order and per chunk in chunk order: the same for any thread count.
+Dots cg_pass(SampleContext& ctx, const Step& st, float* x, float* r, float* inv_mass, float* p, float* Ap,
+             Boundary& b, std::vector<Dots>& face_dots) {
+  const Mesh& mesh = ctx.mesh;
+  const MeshColors& colors = ctx.colors;
+  const uint64_t NB = colors.face_base();
+  Dots total = reduce(NB, ctx.threads, [&](size_t begin, size_t end, Dots& d) {
+    step_samples(st, begin, end, x, r, inv_mass, p, Ap, d);
+  });
+  parallel_for(mesh.face_count(), 64, ctx.threads, [&](size_t begin, size_t end) {
+    std::vector<float> in, out;
+    for (size_t f = begin; f < end; ++f) {
+      const uint32_t size = mesh.face_size(f), S = level_segments(colors.face_r[f]);
+      const size_t i0 = NB + colors.face_first[f], i1 = i0 + interior_count(size, S);
+      Dots& d = face_dots[f];
+      d = {};
+      step_samples(st, i0, i1, x, r, inv_mass, p, Ap, d);
+      face_product(ctx, f, p, Ap, b, in, out);
+      direction_dots(st.sigma, i0, i1, r, inv_mass, p, Ap, d);
+    }
+  });
+  // Vertex and edge samples: the sum of their boundary slots' results (P^T), then their dots.
+  gather_boundary_slots(mesh, colors, b.first, b.out.data(), b.zero.data(), Ap, b.den.data(), ctx.threads);
+  const Dots seam = reduce(NB, ctx.threads, [&](size_t begin, size_t end, Dots& d) {
+    direction_dots(st.sigma, begin, end, r, inv_mass, p, Ap, d);
+  });
+  for (const Dots& d : face_dots)
+    for (int i = 0; i < kDots; ++i)
+      for (int c = 0; c < 4; ++c) total[i][c] += d[i][c];
+  for (int i = 0; i < kDots; ++i)
+    for (int c = 0; c < 4; ++c) total[i][c] += seam[i][c];
+  return total;
 }
 
 }  // namespace
 
 void apply_mass(SampleContext& ctx, const std::vector<float>& x, std::vector<float>& y) {
-  std::vector<float> ys(4 * ctx.slot_total()), xc = x;
+  Boundary b(ctx.mesh, ctx.colors);
   y.resize(x.size());
-  apply_mass(ctx, xc, y, ys);
+  parallel_for(ctx.mesh.face_count(), 64, ctx.threads, [&](size_t begin, size_t end) {
+    std::vector<float> in, out;
+    for (size_t f = begin; f < end; ++f) face_product(ctx, f, x.data(), y.data(), b, in, out);
+  });
+  gather_boundary_slots(ctx.mesh, ctx.colors, b.first, b.out.data(), b.zero.data(), y.data(), b.den.data(),
+                        ctx.threads);
 }
 
-void sample_fit(SampleContext& ctx, std::vector<float>& point, std::vector<float>& residual,
-                std::vector<float>& mass, SampleStats& stats) {
-  if (ctx.options.fit_iterations <= 0) {  // no iteration: the area colors as they are
+void sample_fit(SampleContext& ctx, std::vector<float>& residual, std::vector<float>& mass, SampleStats& stats) {
+  if (ctx.options.fit_iterations <= 0) {  // no iteration: the area colors
+    float* c = ctx.colors.colors.data();
+    for (size_t s = 0; s < mass.size(); ++s)
+      if (mass[s] > 0) store4(c + 4 * s, load4(c + 4 * s) + load4(residual.data() + 4 * s) / mass[s]);
     stats.fit_iterations = 0;
     stats.fit_residual = 0;
     return;
   }
   const size_t N = mass.size();
-  const int threads = ctx.threads;
-  std::vector<float>& x = ctx.colors.colors;  // the area colors point + D^-1 residual on entry
-  std::vector<float>& r = residual;          // b - M point = residual: becomes b - M x
-  std::vector<float>& Ap = point;            // after the swap below (reused: fewer fresh pages)
-  std::vector<float> p(4 * N), ys(4 * ctx.slot_total());
-  std::vector<float>& inv_mass = mass;  // inverted in place below (blub: 42 MB not allocated)
-  std::vector<Vec4d> face_dot(ctx.mesh.face_count());
+  float* x = ctx.colors.colors.data();  // the point colors on entry
+  float* r = residual.data();           // b - M point: becomes b - M x
+  float* inv_mass = mass.data();        // inverted in place by the first pass
+  // Not zero-filled: the first pass writes p and Ap before anything reads them.
+  std::unique_ptr<float[]> p(new float[4 * N]), Ap(new float[4 * N]);
+  std::vector<Dots> face_dots(ctx.mesh.face_count());
+  Boundary boundary(ctx.mesh, ctx.colors);
   // CG starts from the point colors, where the residual is area's own residual (no mass product),
   // and its first direction D^-1 residual is area's correction: the first iterate is the best
   // point on the line through the point and area colors, so it is never worse than area (in the
-  // L2 error), and one mass product cheaper than starting at area (r0 = residual - M D^-1 residual).
-  // |b| for the stopping rule: its lumped form D area = D point + residual (M and its lumping D
-  // are spectrally equivalent, so the relative residual keeps its scale; spot at density stops
-  // at the same iteration as with the exact |b|).
-  const std::array<Vec4d, 3> init = reduce<3>(N, threads, [&](size_t begin, size_t end, std::array<Vec4d, 3>& sum) {
-    Vec4d &bb = sum[0], &rz = sum[1], &rr = sum[2];
-    for (size_t s = begin; s < end; ++s) {
-      const float m = mass[s];
-      inv_mass[s] = m > 0 ? 1.0f / m : 0.0f;
-      for (int c = 0; c < 4; ++c) {
-        const double lumped = double(m) * x[4 * s + c];
-        bb[c] += lumped * lumped;
-        const float z = r[4 * s + c] * inv_mass[s];
-        p[4 * s + c] = z;
-        rz[c] += double(r[4 * s + c]) * z;
-        rr[c] += double(r[4 * s + c]) * r[4 * s + c];
-      }
-    }
-  });
-  const Vec4d bb = init[0];
-  Vec4d rz = init[1], rr = init[2];
-  x.swap(point);  // x = the point colors; the area colors' buffer becomes Ap
+  // L2 error). |b| for the stopping rule: its lumped form D area = D point + residual (M and its
+  // lumping D are spectrally equivalent, so the relative residual keeps its scale).
+  Step st;
+  {
+    float largest = 0;  // max is exact and order-free: the same for any thread count
+    for (size_t s = 0; s < N; ++s) largest = std::max(largest, mass[s]);
+    int e = 0;
+    if (largest > 0 && std::isfinite(largest)) std::frexp(largest, &e);
+    st.sigma = std::ldexp(1.0f, -e);
+  }
+  ctx.progress.phase(0.0, 1.0);
+  Dots d = cg_pass(ctx, st, x, r, inv_mass, p.get(), Ap.get(), boundary, face_dots);
+  const Vec4d bb = d[kBB];
+  Vec4d rz = d[kRZ], rr = d[kRR];
   bool active[4];
   double residual_norm = 0;
-  auto converged = [&]() {
+  auto converged = [&](const Vec4d& rr_now) {
     bool all = true;
     residual_norm = 0;
     for (int c = 0; c < 4; ++c) {
-      const double rel = bb[c] > 0 ? std::sqrt(rr[c] / bb[c]) : 0.0;
+      const double rel = bb[c] > 0 ? std::sqrt(std::max(rr_now[c], 0.0) / bb[c]) : 0.0;
       residual_norm = std::max(residual_norm, rel);
       active[c] = rel > ctx.options.fit_tolerance;
       all = all && !active[c];
     }
     return all;
   };
-  const int max_iter = std::max(ctx.options.fit_iterations, 0);
+  const int max_iter = ctx.options.fit_iterations;
   int it = 0;
-  DirectionUpdate update{r.data(), inv_mass.data(), {0, 0, 0, 0}};
-  ctx.progress.phase(0.0, 1.0);
-  while (!converged() && it < max_iter) {
-    apply_mass(ctx, p, Ap, ys, face_dot.data(), it > 0 ? &update : nullptr);
-    Vec4d pAp{0, 0, 0, 0};
-    for (const Vec4d& d : face_dot)  // in face order: the same for any thread count
-      for (int c = 0; c < 4; ++c) pAp[c] += d[c];
-    float alpha[4];
-    for (int c = 0; c < 4; ++c) alpha[c] = (active[c] && pAp[c] > 0) ? float(rz[c] / pAp[c]) : 0.0f;
-    // One pass: x += alpha p, r -= alpha Ap, and the sums r.z (z = D^-1 r) and r.r.
-    const auto sums = reduce<2>(N, threads, [&](size_t begin, size_t end, std::array<Vec4d, 2>& sum) {
-      Vec4d &rz_new = sum[0], &rr_new = sum[1];
-      for (size_t s = begin; s < end; ++s)
-        for (int c = 0; c < 4; ++c) {
-          const size_t k = 4 * s + c;
-          x[k] += alpha[c] * p[k];
-          const float rv = r[k] -= alpha[c] * Ap[k];
-          rz_new[c] += double(rv) * (rv * inv_mass[s]);
-          rr_new[c] += double(rv) * rv;
-        }
-    });
-    // p = D^-1 r + beta p happens in the next mass product (if there is one).
-    for (int c = 0; c < 4; ++c) update.beta[c] = (active[c] && rz[c] > 0) ? float(sums[0][c] / rz[c]) : 0.0f;
-    rz = sums[0], rr = sums[1];
+  while (!converged(rr)) {
+    // x, r are iterate `it`; p, Ap its direction with their dots in d.
+    Vec4d rz_next, rr_next;
+    for (int c = 0; c < 4; ++c) {
+      const double a = (active[c] && d[kPAP][c] > 0) ? rz[c] / d[kPAP][c] : 0.0;
+      st.alpha[c] = float(a);
+      rz_next[c] = rz[c] - 2 * a * d[kAZ][c] + a * a * d[kAIA][c];
+      rr_next[c] = rr[c] - 2 * a * d[kAR][c] + a * a * d[kAA][c];
+    }
     ++it;
+    const bool last = converged(rr_next) || it >= max_iter;
+    if (last) {  // x += a p; r is not needed any more
+      const f4 alpha = st.alpha;
+      float* P = p.get();
+      parallel_for(N, 4096, ctx.threads, [&](size_t begin, size_t end) {
+        for (size_t s = begin; s < end; ++s) store4(x + 4 * s, load4(x + 4 * s) + alpha * load4(P + 4 * s));
+      });
+      rr = rr_next;
+      ctx.progress.report(size_t(it), size_t(max_iter));
+      break;
+    }
+    for (int c = 0; c < 4; ++c) st.beta[c] = (active[c] && rz[c] > 0) ? float(std::max(rz_next[c], 0.0) / rz[c]) : 0.0f;
+    st.first = false;
+    d = cg_pass(ctx, st, x, r, inv_mass, p.get(), Ap.get(), boundary, face_dots);
+    rz = d[kRZ], rr = d[kRR];  // the true sums of the updated r
     if (!ctx.progress.report(size_t(it), size_t(max_iter))) break;
   }
+  converged(rr);
   ctx.progress.check();
   stats.fit_iterations = it;
   stats.fit_residual = residual_norm;

@@ -115,18 +115,18 @@ void point_taps(const Mesh& mesh, const MeshColors& colors, const Image* images,
 // The point colors of the vertex and edge samples only (the seam), into ctx.colors.
 void point_seam(SampleContext& ctx);
 
-// Area colors into ctx.colors (sample_area.cpp says how). Returns the point colors it started
-// from; optionally hands out the residual integrals and the lumped mass (for fit).
+// Area colors into ctx.colors (sample_area.cpp says how). With `residual` or `mass` (for fit) it
+// hands out the residual integrals and the lumped mass instead and leaves the point colors they
+// were taken at in ctx.colors. Returns an empty vector.
 std::vector<float> sample_area(SampleContext& ctx, std::vector<float>* residual, std::vector<float>* mass);
 
 // y = M x, the lattice's mass matrix in the options' measure.
 void apply_mass(SampleContext& ctx, const std::vector<float>& x, std::vector<float>& y);
 
-// Fit: solves M c = b, b = M c_point + residual, given area's outputs: the point colors, the
-// residual integrals and the lumped mass, with the area colors (c_point + residual / mass) in
-// ctx.colors (conjugate gradients from the point colors, first direction area's correction,
-// lumped-mass preconditioner). `point`, `residual` and `mass` (inverted) are overwritten.
-void sample_fit(SampleContext& ctx, std::vector<float>& point, std::vector<float>& residual,
-                std::vector<float>& mass, SampleStats& stats);
+// Fit: solves M c = b, b = M c_point + residual, given area's outputs: the point colors in
+// ctx.colors, the residual integrals and the lumped mass (conjugate gradients from the point
+// colors, first direction area's correction, lumped-mass preconditioner; with fit_iterations <= 0
+// the area colors c_point + residual / mass). `residual` and `mass` (inverted) are overwritten.
+void sample_fit(SampleContext& ctx, std::vector<float>& residual, std::vector<float>& mass, SampleStats& stats);
 
 }  // namespace meshcolors
