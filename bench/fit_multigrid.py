@@ -18,7 +18,10 @@ threads) with an RMSE no more than 0.1% above the baseline's fit (the old solver
 row reports the solver itself: issue 13 asked for a multilevel one over the mip levels, which
 was not built (sample_fit.cpp's header says why: CG with the lumped mass gains ~1/3 per step
 independently of the lattice spacing, and its slow modes are the oscillating ones a coarse
-lattice cannot represent). goals() returns [(goal name, met, figures)].
+lattice cannot represent). That row also prints the RMSE after 1, 2 and 3 iterations (the option
+fit_iterations caps them; this module only): what fewer iterations (a looser tolerance, or a
+cheaper cycle that gains less per step) would cost in error. goals() returns [(goal name, met,
+figures)].
 """
 from __future__ import annotations
 
@@ -51,6 +54,11 @@ def child(spec: dict) -> dict:
             colors[method] = mc.sample(mesh, [image], method=method, resolution="density", threads=spec["threads"])
             best[method][0] = min(best[method][0], time.perf_counter() - w)
             best[method][1] = min(best[method][1], time.process_time() - c)
+    if spec.get("caps"):
+        out["rmse_by_iterations"] = {}
+        for cap in spec["caps"]:
+            c = mc.sample(mesh, [image], method="fit", resolution="density", threads=spec["threads"], fit_iterations=cap)
+            out["rmse_by_iterations"][str(cap)] = float(mc.texture_error(mesh, [image], c, threads=2).rmse)
     for method in ("area", "fit"):
         e = mc.texture_error(mesh, [image], colors[method], threads=2)
         st = colors[method].stats
@@ -60,8 +68,8 @@ def child(spec: dict) -> dict:
     return out
 
 
-def run_child(pythonpath: str, model: str, repeat: int, threads: int) -> dict:
-    spec = {"model": model, "repeat": repeat, "threads": threads}
+def run_child(pythonpath: str, model: str, repeat: int, threads: int, caps: tuple = ()) -> dict:
+    spec = {"model": model, "repeat": repeat, "threads": threads, "caps": list(caps)}
     env = dict(os.environ, PYTHONPATH=pythonpath)
     p = subprocess.run([PY, __file__, "--child", json.dumps(spec)], env=env, capture_output=True, text=True,
                        timeout=1800)
@@ -77,7 +85,7 @@ def measure(baseline: str | None, repeat: int, threads: int) -> dict:
         if not (ROOT / "tests" / "data" / model).exists():
             print(f"fit_multigrid: {model} skipped (tests/data/{model} absent)")
             continue
-        new = run_child(str(ROOT / "python"), model, repeat, threads)
+        new = run_child(str(ROOT / "python"), model, repeat, threads, caps=(1, 2, 3))
         base = run_child(baseline, model, repeat, threads) if baseline else None
         results[model] = {"new": new, "base": base}
     return results
@@ -123,9 +131,14 @@ def goals(results: dict | None = None, baseline: str | None = None, repeat: int 
         out.append((f"4 {model}: fit@density <= 2x area@density, RMSE <= old fit's", met, figures))
     if results:
         its = ", ".join(f"{m} {r['new']['fit']['iterations']}" for m, r in results.items())
+        caps = "; ".join(
+            f"{m} " + ", ".join(f"{k} it {v:.5f}" for k, v in r["new"].get("rmse_by_iterations", {}).items())
+            + f", {r['new']['fit']['iterations']} it {r['new']['fit']['rmse']:.5f}"
+            for m, r in results.items())
         out.append(("4 solver: multilevel over the mesh-color mip levels", False,
-                    f"not built: one-grid CG from the point colors, lumped-mass preconditioned; iterations to "
-                    f"|r|/|b| < 1e-5: {its} (see cpp/src/sample_fit.cpp's header for why coarse grids do not help)"))
+                    f"not built: one-grid CG from the point colors, lumped-mass preconditioned, one pass over the "
+                    f"samples per iteration; iterations to |r|/|b| < 1e-5: {its} (see cpp/src/sample_fit.cpp's "
+                    f"header for why coarse grids do not help); RMSE by iteration cap: {caps}"))
     return out
 
 

@@ -10,14 +10,18 @@
 // (15.5 GB/s on this machine: 2.7 ms per vector read or written). Textbook CG makes two per
 // iteration (the product p -> Ap, then x += a p, r -= a Ap and the dots): 12 vector streams.
 // Here each iteration's pointwise step (x += a p, r -= a Ap, p = D^-1 r + b p) runs in the same
-// face-by-face pass as the next product, on the face's samples while they are in cache, which
-// needs b before r's new dot products are summed: b comes from the recurrence
+// face-by-face pass as the next product, on the face's samples while they are in cache. That
+// needs b = r'.D^-1 r' / r.D^-1 r before the pass that updates r, so it comes from expanding
+// r' = r - a Ap:
 //     r'.D^-1 r' = r.D^-1 r - 2a Ap.D^-1 r + a^2 Ap.D^-1 Ap   (likewise r'.r' for the stopping test)
-// with the dots of Ap summed in the pass that produced it (Chronopoulos and Gear 1989, "s-step
-// iterative methods for symmetric linear systems", their one-reduction CG, in the recurrence form
-// of Meurant 1987). The true r.D^-1 r and r.r of the updated r are summed in the same pass and
-// replace the recurrence's for a and the next step, so rounding does not accumulate. The last
-// iteration, known converged from the recurrence, only adds a p to x.
+// with the dots of Ap summed in the pass that produced it (all of an iteration's dot products in
+// one pass, the aim of Chronopoulos and Gear 1989, "s-step iterative methods for symmetric linear
+// systems"). The true r.D^-1 r and r.r of the updated r are summed in the same pass and replace
+// the expansion's for a and the next step, so rounding does not accumulate. The last iteration,
+// known converged from the expansion, only adds a p to x. Spot at density, 1 thread: a pass is
+// ~40 ms (faces 32, the seam's gather 5), the first ~60 (p and Ap page-faulted); fit 0.62 ->
+// 0.35 s CPU (area 0.106 s), same iterations and residuals. The rest: area's pass with the
+// residual and mass (~113 ms), set-up (~15 ms), the clamp (~7 ms).
 //
 // Why one grid and no multilevel solver over the mip levels (issue 13 asked for one): the lumped
 // mass is spectrally equivalent to M independently of the lattice spacing (D^-1 M has its spectrum
@@ -25,8 +29,15 @@
 // spectrum is the oscillating modes, which no coarser lattice represents; the smooth modes a coarse
 // grid could correct sit at 1 and go in one step. Measured on spot at density (relative residual
 // per iteration from the point colors): 1.8e-3, 3.3e-4, 1.0e-4, 3.0e-5, 9.9e-6, i.e. 0.18..0.33 per
-// step, the tolerance 1e-5 in 4 iterations (blub: 5). So the cost is the number of mass products
-// (4 to 5) and the passes over the vectors, which are what this file keeps small.
+// step, the tolerance 1e-5 in 4 iterations (blub: 5). A cycle costs at least one fine pass (the
+// smoother's product) plus the transfers, so it would have to gain more than CG's ~0.3 per pass;
+// and fewer iterations cost error (spot RMSE after 1, 2, 3, 4 iterations: 1.0114, 1.0150, 1.0063,
+// 1.0051; bench/fit_multigrid.py prints it). A cheaper in-cache preconditioner was tried and
+// measured worse: the Chebyshev degree-1 polynomial in D^-1 M_II on each triangle's interior
+// block (SPD; t q(t) in [0.78, 1.22] there) beside plain D^-1 on the shared samples took 5
+// iterations on spot instead of 4 (the two blocks' spectra no longer line up). So the cost is the
+// number of mass products (4 to 5) and the passes over the vectors, which are what this file
+// keeps small.
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -161,37 +172,32 @@ void face_product(SampleContext& ctx, size_t f, const float* p, float* Ap, Bound
         left = mid, mid = right, up = up_right;
       }
     }
-    for (uint32_t k = 0; k < 3; ++k)
-      for (uint32_t pos = 0; pos < S; ++pos) {
-        uint32_t i, j;
-        edge_point(3, S, k, pos, &i, &j);
-        const uint64_t sl = slot_index(3, S, i, j);
-        std::fill(O + 4 * sl, O + 4 * sl + 4, 0.0f);
-      }
-    auto on_boundary = [S](uint32_t i, uint32_t j) { return i == 0 || j == 0 || i + j == S; };
-    auto cell3 = [&](const uint32_t (&ij)[3][2]) {
-      uint64_t sl[3];
-      float sum[4] = {0, 0, 0, 0};
-      for (int a = 0; a < 3; ++a) {
-        sl[a] = slot_index(3, S, ij[a][0], ij[a][1]);
-        for (int k = 0; k < 4; ++k) sum[k] += I[4 * sl[a] + k];
-      }
-      for (int a = 0; a < 3; ++a)
-        if (on_boundary(ij[a][0], ij[a][1]))
-          for (int k = 0; k < 4; ++k) O[4 * sl[a] + k] += A * (sum[k] + I[4 * sl[a] + k]);
+    // The boundary slots, straight into the compact boundary buffer (edge k, position pos): a
+    // slot inside an edge lies in three cells, which sum to A (6 x + its two neighbours along the
+    // edge + 2 x its two neighbours inside); a corner in one, A (2 x + its two neighbours).
+    // (Cell by cell these took ~60% of the product's instructions.)
+    float* bo = b.out.data() + 4 * b.first[f];
+    auto at = [&](uint32_t i, uint32_t j) { return load4(I + 4 * slot_index(3, S, i, j)); };
+    const f4 a4 = {A, A, A, A};
+    store4(bo, a4 * (2 * at(0, 0) + (at(1, 0) + at(0, 1))));
+    store4(bo + 4 * S, a4 * (2 * at(S, 0) + (at(S - 1, 0) + at(S - 1, 1))));
+    store4(bo + 8 * S, a4 * (2 * at(0, S) + (at(0, S - 1) + at(1, S - 1))));
+    auto edge = [&](f4 x, f4 along0, f4 along1, f4 in0, f4 in1) {
+      return a4 * (6 * x + ((along0 + along1) + 2 * (in0 + in1)));
     };
-    auto upright = [&](uint32_t i, uint32_t j) { cell3({{i, j}, {i + 1, j}, {i, j + 1}}); };
-    auto inverted = [&](uint32_t i, uint32_t j) { cell3({{i + 1, j + 1}, {i, j + 1}, {i + 1, j}}); };
-    // The cells with a boundary corner: all of row 0, then the first and last of each row.
-    for (uint32_t i = 0; i < S; ++i) upright(i, 0);
-    for (uint32_t i = 0; i + 1 < S; ++i) inverted(i, 0);
-    for (uint32_t j = 1; j < S; ++j) {
-      const uint32_t n = S - j;  // upright cells i < n, inverted i < n - 1
-      upright(0, j);
-      if (n > 1) upright(n - 1, j);
-      if (n > 1) inverted(0, j);
-      if (n > 2) inverted(n - 2, j);
+    const float* row1 = I + 4 * slot_index(3, S, 0, 1);
+    for (uint32_t pos = 1; pos < S; ++pos)  // edge 0: (pos, 0)
+      store4(bo + 4 * pos, edge(load4(I + 4 * pos), load4(I + 4 * (pos - 1)), load4(I + 4 * (pos + 1)),
+                                load4(row1 + 4 * (pos - 1)), load4(row1 + 4 * pos)));
+    for (uint32_t pos = 1; pos < S; ++pos) {  // edge 1: (S - pos, pos)
+      const uint32_t i = S - pos, j = pos;
+      store4(bo + 4 * (S + pos), edge(at(i, j), at(i - 1, j + 1), at(i + 1, j - 1), at(i - 1, j), at(i, j - 1)));
     }
+    for (uint32_t pos = 1; pos < S; ++pos) {  // edge 2: (0, S - pos)
+      const uint32_t j = S - pos;
+      store4(bo + 4 * (2 * S + pos), edge(at(0, j), at(0, j - 1), at(0, j + 1), at(1, j), at(1, j - 1)));
+    }
+    return;
   } else {
     static const std::vector<QuadPoint> gauss = quad_gauss_rule();
     std::fill(O, O + 4 * n_slots, 0.0f);
