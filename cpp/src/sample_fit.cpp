@@ -19,9 +19,10 @@
 // systems"). The true r.D^-1 r and r.r of the updated r are summed in the same pass and replace
 // the expansion's for a and the next step, so rounding does not accumulate. The last iteration,
 // known converged from the expansion, only adds a p to x. Spot at density, 1 thread: a pass is
-// ~40 ms (faces 32, the seam's gather 5), the first ~60 (p and Ap page-faulted); fit 0.62 ->
-// 0.35 s CPU (area 0.106 s), same iterations and residuals. The rest: area's pass with the
-// residual and mass (~113 ms), set-up (~15 ms), the clamp (~7 ms).
+// ~40 ms (faces 32, the seam's gather 5), the first ~60 (p and Ap page-faulted); fit 0.614 ->
+// 0.328 s CPU (area 0.115 s; blub 2.70 -> 1.43 s, area 0.456), same iterations, residuals and
+// RMSE (bench/fit_multigrid.py). The rest: area's pass with the residual and mass (~113 ms),
+// set-up (~15 ms), the clamp (~7 ms).
 //
 // Why one grid and no multilevel solver over the mip levels (issue 13 asked for one): the lumped
 // mass is spectrally equivalent to M independently of the lattice spacing (D^-1 M has its spectrum
@@ -31,8 +32,9 @@
 // per iteration from the point colors): 1.8e-3, 3.3e-4, 1.0e-4, 3.0e-5, 9.9e-6, i.e. 0.18..0.33 per
 // step, the tolerance 1e-5 in 4 iterations (blub: 5). A cycle costs at least one fine pass (the
 // smoother's product) plus the transfers, so it would have to gain more than CG's ~0.3 per pass;
-// and fewer iterations cost error (spot RMSE after 1, 2, 3, 4 iterations: 1.0114, 1.0150, 1.0063,
-// 1.0051; bench/fit_multigrid.py prints it). A cheaper in-cache preconditioner was tried and
+// and on spot fewer iterations cost error (RMSE after 1, 2, 3, 4 iterations: 1.0114, 1.0150,
+// 1.0063, 1.0051; on blub 0.7090, 0.7314, 0.7282 .. 0.7278 at 5: the 8-bit texture-space RMSE
+// is not the L2 error the fit minimizes; bench/fit_multigrid.py prints both). A cheaper in-cache preconditioner was tried and
 // measured worse: the Chebyshev degree-1 polynomial in D^-1 M_II on each triangle's interior
 // block (SPD; t q(t) in [0.78, 1.22] there) beside plain D^-1 on the shared samples took 5
 // iterations on spot instead of 4 (the two blocks' spectra no longer line up). So the cost is the

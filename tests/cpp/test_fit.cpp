@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <random>
 
 #include "sampling.h"
@@ -59,4 +60,32 @@ TEST(Fit, TriangleMassProductMatchesCellByCell) {
   for (size_t k = 0; k < 4 * N; ++k) worst = std::max(worst, std::abs(ref[k] - y[k]));
   ASSERT_GT(scale, 0);
   EXPECT_LT(worst, 1e-5 * scale);
+}
+
+// The one-pass CG (sample_fit.cpp) sums its dot products per face in face order and per chunk in
+// chunk order: bit-identical colors for any thread count, also on quads (cell-by-cell product),
+// mixed levels (coarse edges, S = 1, 2 faces) and surface weighting, where the iteration count
+// comes from the dot-product expansion; and the iteration stops at the tolerance.
+TEST(Fit, MixedLevelsAndQuadsAreThreadIndependent) {
+  for (bool quads : {false, true}) {
+    MeshData d = grid(6, quads);
+    Mesh m = build_mesh(d.input());
+    std::mt19937 rng(23);
+    std::vector<uint8_t> r = random_levels(m, 5, rng);
+    Image image = noise_image(48, 48, 4, rng, ColorSpace::SRGB);
+    SampleOptions o;
+    o.method = Method::Fit;
+    o.weighting = Weighting::Surface;
+    SampleStats s1, s3;
+    o.threads = 1;
+    const MeshColors a = sample_with_levels(m, &image, 1, r.data(), o, &s1);
+    o.threads = 3;
+    const MeshColors b = sample_with_levels(m, &image, 1, r.data(), o, &s3);
+    ASSERT_EQ(a.colors.size(), b.colors.size());
+    EXPECT_EQ(0, std::memcmp(a.colors.data(), b.colors.data(), a.colors.size() * sizeof(float))) << quads;
+    EXPECT_EQ(s1.fit_iterations, s3.fit_iterations);
+    EXPECT_GT(s1.fit_iterations, 1) << quads;
+    EXPECT_LT(s1.fit_iterations, o.fit_iterations) << quads;
+    EXPECT_LE(s1.fit_residual, o.fit_tolerance) << quads;
+  }
 }
