@@ -14,6 +14,7 @@
 #include <algorithm>
 #include <memory>
 
+#include "big_buffer.h"
 #include "normal_map.h"
 #include "sampling.h"
 #include "texel_fetch.h"
@@ -210,7 +211,11 @@ std::vector<float> sample_area(SampleContext& ctx, std::vector<float>* residual,
   std::vector<float> point;
   const bool fit = residual || mass_out;
   std::vector<float> r, mass;
-  if (fit) r.assign(4 * N, 0.0f), mass.assign(N, 0.0f);
+  if (fit) {  // fit's working vectors, advised for huge pages before the assign touches them
+    r.reserve(4 * N), mass.reserve(N);
+    advise_huge_pages(r.data(), 16 * N), advise_huge_pages(mass.data(), 4 * N);
+    r.assign(4 * N, 0.0f), mass.assign(N, 0.0f);
+  }
   const std::vector<uint64_t> first = boundary_offsets(mesh, colors);
   std::unique_ptr<float[]> bnum(new float[4 * first.back() + 4]), bden(new float[first.back() + 1]);
   float* c = colors.colors.data();

@@ -45,6 +45,7 @@
 #include <cmath>
 #include <memory>
 
+#include "big_buffer.h"
 #include "sampling.h"
 #include "texel_fetch.h"
 
@@ -123,7 +124,11 @@ struct Boundary {
   std::vector<float> out, zero;  // 4 per boundary slot: the products; 1 per slot: zeros (no mass)
   std::vector<float> den;        // gather_boundary_slots' mass output, unused
   Boundary(const Mesh& mesh, const MeshColors& colors)
-      : first(boundary_offsets(mesh, colors)), out(4 * first.back()), zero(first.back()), den(colors.face_base()) {}
+      : first(boundary_offsets(mesh, colors)), zero(first.back()), den(colors.face_base()) {
+    out.reserve(4 * first.back());
+    advise_huge_pages(out.data(), 16 * first.back());
+    out.resize(4 * first.back());
+  }
 };
 
 // Face f's part of Ap = M p: its interior samples' products into Ap (they belong to it alone), its
@@ -323,6 +328,8 @@ void sample_fit(SampleContext& ctx, std::vector<float>& residual, std::vector<fl
   float* inv_mass = mass.data();        // inverted in place by the first pass
   // Not zero-filled: the first pass writes p and Ap before anything reads them.
   std::unique_ptr<float[]> p(new float[4 * N]), Ap(new float[4 * N]);
+  advise_huge_pages(p.get(), 16 * N);
+  advise_huge_pages(Ap.get(), 16 * N);
   std::vector<Dots> face_dots(ctx.mesh.face_count());
   Boundary boundary(ctx.mesh, ctx.colors);
   // CG starts from the point colors, where the residual is area's own residual (no mass product),
