@@ -20,8 +20,13 @@ was not built (sample_fit.cpp's header says why: CG with the lumped mass gains ~
 independently of the lattice spacing, and its slow modes are the oscillating ones a coarse
 lattice cannot represent). That row also prints the RMSE after 1, 2 and 3 iterations (the option
 fit_iterations caps them; this module only): what fewer iterations (a looser tolerance, or a
-cheaper cycle that gains less per step) would cost in error. goals() returns [(goal name, met,
-figures)].
+cheaper cycle that gains less per step) would cost in error; and the share of fit's remaining
+error that the coarse lattice represents (coarse_share): e = converged fit (tolerance 1e-8) minus
+the colors after k = 0 (area), 1, 2, 3 iterations, restricted to the r-1 lattice by the mesh-color
+mip (full weighting, MeshColors.mip(1)) and interpolated back (MeshColors.evaluate, linear) at the
+interior lattice points: |e - P R e| / |e| near 1 means the error lies in modes the coarse grid
+cannot represent, so no coarse-grid correction removes much of it (a smooth e gives ~0). goals()
+returns [(goal name, met, figures)].
 """
 from __future__ import annotations
 
@@ -37,6 +42,51 @@ ROOT = Path(__file__).resolve().parents[1]
 PY = "/usr/bin/python3"
 MODELS = ("spot", "blub")
 RMSE_SLACK = 1.001  # "same error": within 0.1% of the old solver's RMSE
+
+
+def interior_points(colors):
+    """(faces, coords, sample index) of every interior lattice point of triangle faces."""
+    import numpy as np
+    fr, ff = np.asarray(colors.face_r), np.asarray(colors.face_first)
+    base = len(np.asarray(colors.vertex_colors)) + len(np.asarray(colors.edge_colors))
+    faces, coords, index = [], [], []
+    templates = {}
+    for f, r in enumerate(fr):
+        S = 1 << int(r)
+        if S not in templates:
+            ij = np.array([(i, j) for j in range(1, S) for i in range(1, S - j)], np.float32).reshape(-1, 2)
+            templates[S] = ij / S
+        t = templates[S]
+        faces.append(np.full(len(t), f, np.uint32))
+        coords.append(t)
+        index.append(base + int(ff[f]) + np.arange(len(t)))
+    return np.concatenate(faces), np.concatenate(coords), np.concatenate(index)
+
+
+def coarse_share(mc, mesh, image, threads: int) -> dict:
+    """{k: (rms of e, |e - P R e| / |e|)} for e = converged fit - fit after k iterations."""
+    import numpy as np
+    o = dict(method="fit", resolution="density", threads=threads)
+    xs = mc.sample(mesh, [image], fit_tolerance=1e-8, **o)
+    faces, coords, index = interior_points(xs)
+    fr, star = np.asarray(xs.face_r), np.asarray(xs.colors, np.float64)
+    out = {}
+    for k in (0, 1, 2, 3):
+        xk = np.asarray(mc.sample(mesh, [image], fit_iterations=k, fit_tolerance=0.0, **o).colors, np.float64)
+        e = (star - xk).astype(np.float32)
+        coarse = mc.colors_from_array(mesh, fr, e).mip(1, threads=threads)
+        pe = np.asarray(coarse.evaluate(faces, coords, threads=threads), np.float64)[:, :3]
+        ei = e[index, :3].astype(np.float64)
+        norm = float(np.sqrt((ei * ei).sum()))
+        out[str(k)] = (float(np.sqrt((ei * ei).mean())), float(np.sqrt(((ei - pe) ** 2).sum())) / norm if norm else 0.0)
+    # References: white noise (the roughest error) and the fit colors themselves (smooth).
+    for label, e in (("noise", np.random.default_rng(1).standard_normal(star.shape).astype(np.float32)),
+                     ("colors", star.astype(np.float32))):
+        pe = np.asarray(mc.colors_from_array(mesh, fr, e).mip(1, threads=threads).evaluate(faces, coords, threads=threads),
+                        np.float64)[:, :3]
+        ei = e[index, :3].astype(np.float64)
+        out[label] = (float(np.sqrt((ei * ei).mean())), float(np.sqrt(((ei - pe) ** 2).sum() / (ei * ei).sum())))
+    return out
 
 
 def child(spec: dict) -> dict:
@@ -55,6 +105,7 @@ def child(spec: dict) -> dict:
             best[method][0] = min(best[method][0], time.perf_counter() - w)
             best[method][1] = min(best[method][1], time.process_time() - c)
     if spec.get("caps"):
+        out["coarse_share"] = coarse_share(mc, mesh, image, spec["threads"])
         out["rmse_by_iterations"] = {}
         for cap in spec["caps"]:
             c = mc.sample(mesh, [image], method="fit", resolution="density", threads=spec["threads"], fit_iterations=cap)
@@ -135,10 +186,14 @@ def goals(results: dict | None = None, baseline: str | None = None, repeat: int 
             f"{m} " + ", ".join(f"{k} it {v:.5f}" for k, v in r["new"].get("rmse_by_iterations", {}).items())
             + f", {r['new']['fit']['iterations']} it {r['new']['fit']['rmse']:.5f}"
             for m, r in results.items())
+        share = "; ".join(
+            f"{m} " + ", ".join((f"after {k}: {v[1]:.3f}" if k.isdigit() else f"{k} {v[1]:.3f}") for k, v in r["new"].get("coarse_share", {}).items())
+            for m, r in results.items())
         out.append(("4 solver: multilevel over the mesh-color mip levels", False,
                     f"not built: one-grid CG from the point colors, lumped-mass preconditioned, one pass over the "
                     f"samples per iteration; iterations to |r|/|b| < 1e-5: {its} (see cpp/src/sample_fit.cpp's "
-                    f"header for why coarse grids do not help); RMSE by iteration cap: {caps}"))
+                    f"header for why coarse grids do not help); RMSE by iteration cap: {caps}; fit's remaining "
+                    f"error outside the r-1 lattice, |e - P R e| / |e| (interior samples): {share}"))
     return out
 
 

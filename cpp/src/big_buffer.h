@@ -49,9 +49,9 @@ void reserve_faulted(std::vector<T>& v, size_t n, int threads) {
 // freed soon after: a 2 MiB page is faulted and cleared at once instead of 512 4 KiB ones, each
 // with its own fault and accounting. On spot at density, fit's r, mass, p and Ap (180 MB; 1
 // thread, this machine's THP "madvise"): best CPU 0.311..0.326 -> 0.277..0.291 s, system time
-// ~76 -> ~44 ms per call (/usr/bin/time over 5 calls). Only the 2 MiB-aligned pieces inside the range
-// can become huge pages; where the call is not known, fails or the kernel has no huge page
-// free, the range keeps 4 KiB pages: contents never depend on it.
+// ~76 -> ~44 ms per call (/usr/bin/time over 5 calls). Only the 2 MiB-aligned pieces inside the
+// range can become huge pages; where the call is not known, fails or the kernel has no huge
+// page free, the range keeps 4 KiB pages: contents never depend on it.
 inline void advise_huge_pages(void* data, size_t bytes) {
 #if defined(__linux__) && defined(MADV_HUGEPAGE)
   constexpr uintptr_t kHuge = uintptr_t(2) << 20, kPage = 4096;

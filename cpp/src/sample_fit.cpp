@@ -31,15 +31,20 @@
 // grid could correct sit at 1 and go in one step. Measured on spot at density (relative residual
 // per iteration from the point colors): 1.8e-3, 3.3e-4, 1.0e-4, 3.0e-5, 9.9e-6, i.e. 0.18..0.33 per
 // step, the tolerance 1e-5 in 4 iterations (blub: 5). A cycle costs at least one fine pass (the
-// smoother's product) plus the transfers, so it would have to gain more than CG's ~0.3 per pass;
-// and on spot fewer iterations cost error (RMSE after 1, 2, 3, 4 iterations: 1.0114, 1.0150,
-// 1.0063, 1.0051; on blub 0.7090, 0.7314, 0.7282 .. 0.7278 at 5: the 8-bit texture-space RMSE
-// is not the L2 error the fit minimizes; bench/fit_multigrid.py prints both). A cheaper in-cache preconditioner was tried and
-// measured worse: the Chebyshev degree-1 polynomial in D^-1 M_II on each triangle's interior
-// block (SPD; t q(t) in [0.78, 1.22] there) beside plain D^-1 on the shared samples took 5
-// iterations on spot instead of 4 (the two blocks' spectra no longer line up). So the cost is the
-// number of mass products (4 to 5) and the passes over the vectors, which are what this file
-// keeps small.
+// smoother's product) plus the transfers, so it would have to gain more than CG's ~0.3 per pass.
+// Measured (bench/fit_multigrid.py, coarse_share): fit's remaining error (converged minus the
+// colors after 0..3 iterations), restricted to the r-1 lattice by the mip and interpolated back,
+// keeps |e - P R e| / |e| = 0.95, 0.95, 0.96, 0.95 on spot (blub 0.94, 0.92, 0.96, 0.92), where
+// white noise gives 0.91 and the fit colors 0.006: with the mip's transfers the coarse lattice
+// holds ~10% of the error's energy, so a coarse-grid correction gains little per cycle. Fewer
+// iterations cost error on spot (RMSE after 1, 2, 3, 4 iterations: 1.0114, 1.0150, 1.0063,
+// 1.0051; blub 0.7090, 0.7314, 0.7282 .. 0.7278 at 5: the 8-bit texture-space RMSE is not the
+// L2 error the fit minimizes; bench/fit_multigrid.py prints both). A cheaper in-cache
+// preconditioner was tried and measured worse: the Chebyshev degree-1 polynomial in D^-1 M_II on
+// each triangle's interior block (SPD; t q(t) in [0.78, 1.22] there) beside plain D^-1 on the
+// shared samples took 5 iterations on spot instead of 4 (the two blocks' spectra no longer line
+// up). So the cost is the number of mass products (4 to 5) and the passes over the vectors,
+// which are what this file keeps small.
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -175,7 +180,8 @@ void face_product(SampleContext& ctx, size_t f, const float* p, float* Ap, Bound
       f4 left = load4(r0), mid = load4(r0 + 4), up = load4(rm + 4);
       for (uint32_t i = 1; i + j < S; ++i) {
         const f4 right = load4(r0 + 4 * (i + 1)), up_right = load4(rm + 4 * (i + 1));
-        store4(o + 4 * i, A2 * (6 * mid + ((left + right) + (up + up_right) + (load4(rp + 4 * i) + load4(rp + 4 * (i - 1))))));
+        const f4 down = load4(rp + 4 * i) + load4(rp + 4 * (i - 1));
+        store4(o + 4 * i, A2 * (6 * mid + ((left + right) + (up + up_right) + down)));
         left = mid, mid = right, up = up_right;
       }
     }
