@@ -22,7 +22,8 @@
 // ~40 ms (faces 32, the seam's gather 5), the first ~60 (p and Ap page-faulted); fit 0.614 ->
 // 0.328 s CPU (area 0.115 s; blub 2.70 -> 1.43 s, area 0.456), same iterations, residuals and
 // RMSE (bench/fit_multigrid.py). The rest: area's pass with the residual and mass (~113 ms),
-// set-up (~15 ms), the clamp (~7 ms).
+// set-up (~15 ms), the clamp (~7 ms). Not storing the interior's Ap (recomputed from p in the next
+// pass, in cache: 2 of the pass's 8 vector streams less) measured slower: 0.315 vs 0.293 s.
 //
 // Why one grid and no multilevel solver over the mip levels (issue 13 asked for one): the lumped
 // mass is spectrally equivalent to M independently of the lattice spacing (D^-1 M has its spectrum
