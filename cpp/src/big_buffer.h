@@ -21,34 +21,6 @@
 
 namespace meshcolors {
 
-// v.reserve(n) (v is emptied), its pages faulted in by `threads` threads when n * sizeof(T) is at
-// least 8 MiB. The caller then fills v (assign, insert): its values are the caller's alone.
-template <class T>
-void reserve_faulted(std::vector<T>& v, size_t n, int threads) {
-  v.clear();
-  v.reserve(n);
-#if defined(__linux__) && defined(MADV_POPULATE_WRITE)
-  constexpr uintptr_t kPiece = uintptr_t(2) << 20, kPage = 4096;
-  const size_t bytes = n * sizeof(T);
-  if (bytes < 4 * kPiece) return;
-  const uintptr_t begin = (reinterpret_cast<uintptr_t>(v.data()) + kPage - 1) & ~(kPage - 1);
-  const uintptr_t end = (reinterpret_cast<uintptr_t>(v.data()) + bytes) & ~(kPage - 1);
-  if (end <= begin) return;
-#if defined(MADV_HUGEPAGE)
-  // Transparent huge pages where the system leaves them to madvise (Debian's default): one fault
-  // per 2 MiB instead of 512. Advice only: a refusal changes nothing.
-  madvise(reinterpret_cast<void*>(begin), end - begin, MADV_HUGEPAGE);
-#endif
-  const size_t pieces = (end - begin + kPiece - 1) / kPiece;
-  parallel_for(pieces, 1, threads, [&](size_t p0, size_t p1) {
-    const uintptr_t a = begin + p0 * kPiece, b = std::min<uintptr_t>(end, begin + p1 * kPiece);
-    madvise(reinterpret_cast<void*>(a), b - a, MADV_POPULATE_WRITE);  // failure: the assign faults
-  });
-#else
-  (void)threads;
-#endif
-}
-
 // Advises [data, data + bytes) for transparent huge pages (MADV_HUGEPAGE; Linux, where THP is
 // "always" or "madvise") before anything touches it, for large scratch buffers written once and
 // freed soon after: a 2 MiB page is faulted and cleared at once instead of 512 4 KiB ones, each
@@ -66,6 +38,31 @@ inline void advise_huge_pages(void* data, size_t bytes) {
   if (end > begin) madvise(reinterpret_cast<void*>(begin), end - begin, MADV_HUGEPAGE);
 #else
   (void)data, (void)bytes;
+#endif
+}
+
+// v.reserve(n) (v is emptied), its pages faulted in by `threads` threads when n * sizeof(T) is at
+// least 8 MiB. The caller then fills v (assign, insert): its values are the caller's alone.
+template <class T>
+void reserve_faulted(std::vector<T>& v, size_t n, int threads) {
+  v.clear();
+  v.reserve(n);
+#if defined(__linux__) && defined(MADV_POPULATE_WRITE)
+  constexpr uintptr_t kPiece = uintptr_t(2) << 20, kPage = 4096;
+  const size_t bytes = n * sizeof(T);
+  if (bytes < 4 * kPiece) return;
+  const uintptr_t begin = (reinterpret_cast<uintptr_t>(v.data()) + kPage - 1) & ~(kPage - 1);
+  const uintptr_t end = (reinterpret_cast<uintptr_t>(v.data()) + bytes) & ~(kPage - 1);
+  if (end <= begin) return;
+  // One fault per 2 MiB instead of 512 where huge pages are granted (advise_huge_pages).
+  advise_huge_pages(v.data(), bytes);
+  const size_t pieces = (end - begin + kPiece - 1) / kPiece;
+  parallel_for(pieces, 1, threads, [&](size_t p0, size_t p1) {
+    const uintptr_t a = begin + p0 * kPiece, b = std::min<uintptr_t>(end, begin + p1 * kPiece);
+    madvise(reinterpret_cast<void*>(a), b - a, MADV_POPULATE_WRITE);  // failure: the assign faults
+  });
+#else
+  (void)threads;
 #endif
 }
 
