@@ -52,21 +52,25 @@ constexpr int kRefinements = 8;
 
 // What the allocation knows of one face: its estimated squared error (sum over the face's texels
 // and RGB channels, 8-bit sRGB scale, each texel weighted by the texels it stands for) at every
-// level r <= hi with every edge at r, plus what coarsening one edge k to level e < r adds
-// (edge_extra[(r * (hi + 1) + e) * size + k]), and the covered texels.
+// level r <= hi with every edge at r, plus what coarsening one edge k to level e < r adds, measured
+// for e = r - 1 and r - 2 (edge_extra[(r * kEdgeLevels + r - e - 1) * size + k]) on the levels
+// r <= measured, and the covered texels. Levels above `measured` were not measured: the face was
+// already represented there (face_curve's early stop), so they repeat level `measured`.
 struct FaceCurve {
   int hi = 0;
+  int measured = 0;
   bool unknown = false;  // texels covered but none visited: kept at the density level
   double texels = 0;
   std::vector<double> error;       // hi + 1
-  std::vector<double> edge_extra;  // (hi + 1)^2 x size
+  std::vector<double> edge_extra;  // (measured + 1) x kEdgeLevels x size
   // Edges more than kEdgeLevels below the face are not measured (each costs a pass over the
   // texels along the edge): their cost is extrapolated, doubling per level (a blend over twice
   // the span; pessimistic for steps, about right for smooth content).
   double extra(int r, int e, uint32_t k, uint32_t size) const {
+    r = std::min(r, measured);
     if (e >= r) return 0.0;
-    const int measured = std::max(e, r - kEdgeLevels);
-    return std::ldexp(edge_extra[(size_t(r) * (hi + 1) + measured) * size + k], measured - e);
+    const int m = std::max(e, r - kEdgeLevels);
+    return std::ldexp(edge_extra[(size_t(r) * kEdgeLevels + (r - m - 1)) * size + k], m - e);
   }
 };
 
@@ -133,6 +137,44 @@ uint64_t edge_slot(uint32_t size, uint32_t S, uint32_t k, uint32_t pos) {
   return slot_index(size, S, i, j);
 }
 
+// Working memory of face_curve, reused from face to face by one worker (a fresh vector per face
+// and level cost about a tenth of the estimate on spot).
+struct CurveScratch {
+  // A texel's cell at the current level: slots, weights, the interpolated value and its error.
+  struct Cell {
+    uint32_t t;
+    int m;
+    uint32_t s[4];
+    float w[4];
+    float value[4];
+    float error;
+  };
+  // A slot strictly inside face edge k (255: none) and its position along the edge.
+  struct SlotEdge {
+    uint8_t edge;
+    uint32_t pos;
+  };
+  // The face's seam edges: the other face and its edge, and whether it runs the same way.
+  struct SeamSide {
+    uint32_t k, g, kg;
+    bool same;
+  };
+  std::vector<float> pos, lin, srgb;
+  std::vector<Cell> cells;
+  std::vector<float> val, num, den, share;
+  std::vector<uint8_t> used;
+  std::vector<SlotEdge> slot_edge;
+  std::vector<SeamSide> seams;
+  std::vector<uint32_t> edge_cells[4];  // cells with a weighted corner strictly inside edge k
+};
+
+// Squared error per covered texel (8-bit scale, summed over RGB) below which a level already
+// represents its face: the levels above it are not measured but repeat it (FaceCurve::measured).
+// 0.03 is an RMSE of 0.1 code values, a tenth of the lowest target bench/allocation.py reports
+// (0.85): a finer level could lower the estimate by no more than that. Flat faces (spot: 64% of
+// its faces, estimated at exactly 0 from r = 0) stop after one level.
+constexpr double kRepresented = 0.03;
+
 // The estimate of one face (goal: the area sampler's texture-space error without sampling the
 // face at every r). The face's covered texels are read once (value, sRGB value, face
 // coordinates); then for each r the area sampler is imitated on them: point taps at the lattice
@@ -140,8 +182,9 @@ uint64_t edge_slot(uint32_t size, uint32_t S, uint32_t k, uint32_t pos) {
 // Jacobi step, with the texel centres as quadrature), and the error of the interpolation of those
 // values at every texel. A coarser shared edge at level e (the layout gives an edge the lowest
 // level of its faces) replaces the edge's slots by the linear blend of the slots at the coarse
-// positions; what that adds is measured per edge, on the texels of the cells touching it.
-FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi) {
+// positions; what that adds is measured per edge, on the texels of the cells touching it. Levels
+// are measured upwards and stop at the first whose error is below kRepresented per texel.
+FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi, CurveScratch& sc) {
   const Image& image = images[mesh.face_image[f]];
   FaceCurve out;
   out.hi = hi;
@@ -150,7 +193,10 @@ FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi) {
   // texel and tap decoded with the face's tangent frame at its position, errors on the code scale.
   const bool normal_map = image.normal_map == NormalMap::Tangent;
   const FaceTangentFrame tangents = normal_map ? face_tangent_frame(mesh, f) : FaceTangentFrame{};
-  std::vector<float> pos, lin, srgb;
+  std::vector<float>& pos = sc.pos;
+  std::vector<float>& lin = sc.lin;
+  std::vector<float>& srgb = sc.srgb;
+  pos.clear(), lin.clear(), srgb.clear();
   const uint64_t stride = for_each_covered_texel(mesh, f, image, [&](int tx, int ty, double x, double y) {
     const float* p = &image.texels[(size_t(ty) * image.width + tx) * 4];
     float t[4] = {p[0], p[1], p[2], p[3]};
@@ -178,35 +224,33 @@ FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi) {
   if (out.texels > 0) hi = std::min(hi, int(std::ceil(0.5 * std::log2(2.0 * out.texels))) + 1);
   out.hi = hi;
   out.error.assign(hi + 1, 0.0);
-  out.edge_extra.assign(size_t(hi + 1) * (hi + 1) * size, 0.0);
   if (n == 0) {
     // No texel centre inside (a sliver, e.g. Solidify's rims): nothing says it is flat, and at
     // r = 0 it would hold its neighbours' shared edges down (array_solidify under auto rendered
     // 36.2 / 30.8 dB, with this 52.3 / 54.7), so it keeps its density level.
     out.unknown = true;
+    out.measured = 0;
+    out.edge_extra.assign(size_t(kEdgeLevels) * size, 0.0);
     return out;
   }
   glm::vec2 c[4];
   const TexelFrame frame = face_texel_corners(mesh, f, image, c);
-  // A texel's cell at the current level: slots, weights, and each slot's face edge and position.
-  struct Cell {
-    uint32_t t = 0;
-    int m = 0;
-    uint32_t s[4] = {0, 0, 0, 0}, pos[4] = {0, 0, 0, 0};
-    float w[4] = {0, 0, 0, 0};
-    uint8_t edge[4] = {255, 255, 255, 255};
-    float value[4] = {0, 0, 0, 0};
-    float error = 0;
+  auto tap = [&](uint32_t i, uint32_t j, uint32_t S, float* dst) {
+    const float x = float(i) / float(S), y = float(j) / float(S);
+    const glm::vec2 q = size == 3 ? c[0] + x * (c[1] - c[0]) + y * (c[2] - c[0])
+                                  : (1 - x) * (1 - y) * c[0] + x * (1 - y) * c[1] + x * y * c[2] + (1 - x) * y * c[3];
+    fetch_bilinear(image, frame, q.x, q.y, dst);
+    if (normal_map) decode_tangent_normal(tangents, x, y, dst);
   };
-  std::vector<Cell> cells;
-  std::vector<float> val, num, den, share;
-  std::vector<uint8_t> used;
-  // The face's seam edges: the other face and its edge, and whether it runs the same way.
-  struct SeamSide {
-    uint32_t k, g, kg;
-    bool same;
-  };
-  std::vector<SeamSide> seams;
+  std::vector<CurveScratch::Cell>& cells = sc.cells;
+  std::vector<float>& val = sc.val;
+  std::vector<float>& num = sc.num;
+  std::vector<float>& den = sc.den;
+  std::vector<float>& share = sc.share;
+  std::vector<uint8_t>& used = sc.used;
+  std::vector<CurveScratch::SlotEdge>& slot_edge = sc.slot_edge;
+  std::vector<CurveScratch::SeamSide>& seams = sc.seams;
+  seams.clear();
   for (uint32_t k = 0; k < size; ++k) {
     const uint32_t e = mesh.face_edges[mesh.face_first[f] + k];
     for (uint32_t s = mesh.edge_side_first[e]; s < mesh.edge_side_first[e + 1]; ++s) {
@@ -223,8 +267,9 @@ FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi) {
       if (seam) seams.push_back({k, g, kg, same});
     }
   }
-  std::vector<uint32_t> edge_cells;
-  for (int r = 0; r <= hi; ++r) {
+  std::vector<double> edge_extra(size_t(hi + 1) * kEdgeLevels * size, 0.0);
+  int r = 0;
+  for (; r <= hi; ++r) {
     const uint32_t S = level_segments(r);
     const uint64_t slots = slot_count(size, S);
     // Coarse levels read every step-th texel (raster order, so a regular subsample) to keep about
@@ -236,27 +281,25 @@ FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi) {
     share.assign(slots, 1.0f);  // this face's share of the residual average at each slot
     num.assign(4 * slots, 0.0f);
     den.assign(slots, 0.0f);
+    used.assign(slots, 0);
+    slot_edge.resize(slots);
     // Pass 1: each texel's cell (kept for the passes below), then point taps at the slots used.
     cells.clear();
-    used.assign(slots, 0);
     for (size_t t = 0; t < n; t += step) {
-      Cell cell;
+      CurveScratch::Cell cell;
       uint32_t ci[4], cj[4];
       cell.t = uint32_t(t);
       cell.m = cell_weights(size, S, pos[2 * t], pos[2 * t + 1], ci, cj, cell.w);
       for (int k = 0; k < cell.m; ++k) {
-        cell.s[k] = uint32_t(slot_index(size, S, ci[k], cj[k]));
-        // Edge k of a slot strictly inside a face edge (corners never move with an edge's level).
-        uint32_t edge, p = 0;
-        cell.edge[k] = uint8_t(boundary_position(size, S, ci[k], cj[k], &edge, &p) && p != 0 ? edge : 255);
-        cell.pos[k] = p;
-        if (!used[cell.s[k]]) {
-          used[cell.s[k]] = 1;
-          const float x = float(ci[k]) / float(S), y = float(cj[k]) / float(S);
-          const glm::vec2 q = size == 3 ? c[0] + x * (c[1] - c[0]) + y * (c[2] - c[0])
-                                        : (1 - x) * (1 - y) * c[0] + x * (1 - y) * c[1] + x * y * c[2] + (1 - x) * y * c[3];
-          fetch_bilinear(image, frame, q.x, q.y, &val[4 * cell.s[k]]);
-          if (normal_map) decode_tangent_normal(tangents, x, y, &val[4 * cell.s[k]]);
+        const uint32_t s = uint32_t(slot_index(size, S, ci[k], cj[k]));
+        cell.s[k] = s;
+        if (!used[s]) {
+          used[s] = 1;
+          // Edge k of a slot strictly inside a face edge (corners never move with an edge's level).
+          uint32_t edge, p = 0;
+          slot_edge[s].edge = uint8_t(boundary_position(size, S, ci[k], cj[k], &edge, &p) && p != 0 ? edge : 255);
+          slot_edge[s].pos = p;
+          tap(ci[k], cj[k], S, &val[4 * s]);
         }
       }
       cells.push_back(cell);
@@ -264,44 +307,42 @@ FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi) {
     // Edge slots no texel's cell uses are still needed as the ends of coarse-edge blends.
     for (uint32_t k = 0; k < size && r > 0; ++k)
       for (uint32_t p = 0; p <= S; ++p) {
-        const uint64_t slot = edge_slot(size, S, k, p);
-        if (used[slot]) continue;
-        used[slot] = 1;
         uint32_t i, j;
         edge_lattice_ij(size, S, k, p, &i, &j);
-        const float fx = float(i) / float(S), fy = float(j) / float(S);
-        const glm::vec2 q = size == 3 ? c[0] + fx * (c[1] - c[0]) + fy * (c[2] - c[0])
-                                      : (1 - fx) * (1 - fy) * c[0] + fx * (1 - fy) * c[1] + fx * fy * c[2] + (1 - fx) * fy * c[3];
-        fetch_bilinear(image, frame, q.x, q.y, &val[4 * slot]);
-        if (normal_map) decode_tangent_normal(tangents, fx, fy, &val[4 * slot]);
+        const uint64_t slot = slot_index(size, S, i, j);
+        if (used[slot]) continue;
+        used[slot] = 1;
+        tap(i, j, S, &val[4 * slot]);
       }
     // Seams: a sample on an edge whose other face maps it elsewhere in UV holds the average of
     // the taps there and here (sample_point), so the estimate averages in the other side's tap.
-    for (const SeamSide& side : seams) {
+    for (const CurveScratch::SeamSide& side : seams) {
       const Image& other = images[mesh.face_image[side.g]];
       const uint32_t sg = mesh.face_size(side.g);
       const float* a = mesh.uv(mesh.corner(side.g, side.kg));
       const float* b = mesh.uv(mesh.corner(side.g, (side.kg + 1) % sg));
+      const bool decode = other.normal_map == NormalMap::Tangent;
+      const FaceTangentFrame other_frame = decode ? face_tangent_frame(mesh, side.g) : FaceTangentFrame{};
       for (uint32_t p = 0; p <= S; ++p) {
         const double t = double(side.same ? p : S - p) / double(S);
         const double u = a[0] + t * (b[0] - a[0]), vv = a[1] + t * (b[1] - a[1]);
         const TexelFrame fr = texel_frame(other, u, vv);
-        float lx, ly, tap[4];
+        float lx, ly, v[4];
         fr.local(other, u, vv, &lx, &ly);
-        fetch_bilinear(other, fr, lx, ly, tap);
-        if (other.normal_map == NormalMap::Tangent) {  // decoded in the other face's frame
+        fetch_bilinear(other, fr, lx, ly, v);
+        if (decode) {  // decoded in the other face's frame
           float gx, gy;
           edge_face_point(sg, side.kg, float(t), &gx, &gy);
-          decode_tangent_normal(face_tangent_frame(mesh, side.g), gx, gy, tap);
+          decode_tangent_normal(other_frame, gx, gy, v);
         }
         const uint64_t slot = edge_slot(size, S, side.k, p);
         float* dst = &val[4 * slot];
-        for (int ch = 0; ch < 4; ++ch) dst[ch] = 0.5f * (dst[ch] + tap[ch]);
+        for (int ch = 0; ch < 4; ++ch) dst[ch] = 0.5f * (dst[ch] + v[ch]);
         share[slot] = 0.5f;
       }
     }
     // Pass 2: area's residual (what the taps' interpolation misses) averaged into the slots.
-    for (const Cell& cell : cells) {
+    for (const CurveScratch::Cell& cell : cells) {
       float interp[4] = {0, 0, 0, 0};
       for (int k = 0; k < cell.m; ++k)
         for (int ch = 0; ch < 4; ++ch) interp[ch] += cell.w[k] * val[4 * cell.s[k] + ch];
@@ -319,36 +360,41 @@ FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi) {
       if (den[s] > 0)
         for (int ch = 0; ch < 4; ++ch)
           val[4 * s + ch] = std::clamp(val[4 * s + ch] + coverage * share[s] * num[4 * s + ch] / den[s], 0.0f, 1.0f);
-    // Pass 3: the error at every texel; the cells touching an edge are listed for what follows.
+    // Pass 3: the error at every texel; the cells with a weighted corner inside edge k are listed
+    // for what follows.
     double sum = 0;
-    edge_cells.clear();
+    for (uint32_t k = 0; k < size; ++k) sc.edge_cells[k].clear();
     for (size_t ic = 0; ic < cells.size(); ++ic) {
-      Cell& cell = cells[ic];
+      CurveScratch::Cell& cell = cells[ic];
       float e[4] = {0, 0, 0, 0};
-      bool touch = false;
+      unsigned touch = 0;
       for (int k = 0; k < cell.m; ++k) {
         for (int ch = 0; ch < 4; ++ch) e[ch] += cell.w[k] * val[4 * cell.s[k] + ch];
-        touch |= cell.edge[k] != 255 && cell.w[k] > 0;
+        const uint8_t edge = slot_edge[cell.s[k]].edge;
+        if (edge != 255 && cell.w[k] > 0) touch |= 1u << edge;
       }
       for (int ch = 0; ch < 4; ++ch) cell.value[ch] = e[ch];
       cell.error = float(texel_error(&srgb[3 * cell.t], e));
       sum += cell.error;
-      if (touch) edge_cells.push_back(uint32_t(ic));
+      for (uint32_t k = 0; touch && k < size; ++k)
+        if (touch >> k & 1) sc.edge_cells[k].push_back(uint32_t(ic));
     }
     out.error[r] = wr * sum;
     // Edge k at level e < r: its slots strictly between the coarse positions (multiples of
-    // q = 2^(r - e)) become blends of the slots at them. Only texels of cells touching k change.
+    // q = 2^(r - e)) become blends of the slots at them. Only texels of cells touching k change
+    // (a corner of zero weight changes nothing, so only weighted corners are visited).
     for (uint32_t k = 0; k < size && r > 0; ++k)
       for (int el = std::max(0, r - kEdgeLevels); el < r; ++el) {
         const uint32_t q = 1u << (r - el);
         double extra = 0;
-        for (const uint32_t ic : edge_cells) {
-          const Cell& cell = cells[ic];
+        for (const uint32_t ic : sc.edge_cells[k]) {
+          const CurveScratch::Cell& cell = cells[ic];
           float a[4] = {cell.value[0], cell.value[1], cell.value[2], cell.value[3]};
           bool moved = false;
           for (int kk = 0; kk < cell.m; ++kk) {
-            if (cell.edge[kk] != k || cell.pos[kk] % q == 0) continue;
-            const uint32_t p = cell.pos[kk], lo = p / q * q;
+            const CurveScratch::SlotEdge se = slot_edge[cell.s[kk]];
+            if (se.edge != k || se.pos % q == 0 || !(cell.w[kk] > 0)) continue;
+            const uint32_t p = se.pos, lo = p / q * q;
             const float tt = float(p - lo) / float(q);
             const float* v0 = &val[4 * edge_slot(size, S, k, lo)];
             const float* v1 = &val[4 * edge_slot(size, S, k, lo + q)];
@@ -358,9 +404,14 @@ FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi) {
           }
           if (moved) extra += texel_error(&srgb[3 * cell.t], a) - cell.error;
         }
-        out.edge_extra[(size_t(r) * (hi + 1) + el) * size + k] = std::max(0.0, wr * extra);
+        edge_extra[(size_t(r) * kEdgeLevels + (r - el - 1)) * size + k] = std::max(0.0, wr * extra);
       }
+    if (out.error[r] <= kRepresented * out.texels) break;
   }
+  out.measured = std::min(r, hi);
+  for (int l = out.measured + 1; l <= hi; ++l) out.error[l] = out.error[out.measured];
+  edge_extra.resize(size_t(out.measured + 1) * kEdgeLevels * size);
+  out.edge_extra = std::move(edge_extra);
   return out;
 }
 
@@ -511,9 +562,10 @@ void choose_levels_with_progress(const Mesh& mesh, const Image* images, size_t i
   // Each face's curve depends on that face only, so the chunking does not change the result.
   std::vector<FaceCurve> curves(F);
   parallel_for(F, 8, o.threads, [&](size_t begin, size_t end) {
+    CurveScratch scratch;
     for (size_t f = begin; f < end && !progress.cancelled(); ++f) {
       const Image& image = images[mesh.face_image[f]];
-      curves[f] = face_curve(mesh, f, images, density_level(mesh, f, image, o));
+      curves[f] = face_curve(mesh, f, images, density_level(mesh, f, image, o), scratch);
     }
   }, &progress);
   progress.check();
