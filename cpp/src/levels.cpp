@@ -70,7 +70,8 @@ struct FaceCurve {
     r = std::min(r, measured);
     if (e >= r) return 0.0;
     const int m = std::max(e, r - kEdgeLevels);
-    return std::ldexp(edge_extra[(size_t(r) * kEdgeLevels + (r - m - 1)) * size + k], m - e);
+    // x 2^(m - e) as a product (exact, as ldexp; ldexp is a libm call: 4% of auto on a 100k-face grid).
+    return edge_extra[(size_t(r) * kEdgeLevels + (r - m - 1)) * size + k] * double(uint32_t(1) << (m - e));
   }
 };
 
@@ -168,12 +169,24 @@ struct CurveScratch {
   std::vector<uint32_t> edge_cells[4];  // cells with a weighted corner strictly inside edge k
 };
 
-// Squared error per covered texel (8-bit scale, summed over RGB) below which a level already
+// Squared error per covered texel (8-bit scale, summed over RGB) below which a level always
 // represents its face: the levels above it are not measured but repeat it (FaceCurve::measured).
-// 0.03 is an RMSE of 0.1 code values, a tenth of the lowest target bench/allocation.py reports
-// (0.85): a finer level could lower the estimate by no more than that. Flat faces (spot: 64% of
-// its faces, estimated at exactly 0 from r = 0) stop after one level.
+// 0.03 is an RMSE of 0.1 code values. Flat faces (spot: 64% of its faces, estimated at exactly 0
+// from r = 0) stop after one level.
 constexpr double kRepresented = 0.03;
+
+// Fraction of the target's squared error per texel below which a level represents its face
+// under an error target (represented_error).
+constexpr double kRepresentedShare = 0.25;
+
+// The squared error per covered texel (the estimate's scale) at which face_curve stops measuring
+// higher levels for options `o`: kRepresentedShare of what the target allows per texel, at least
+// kRepresented. Stopping there repeats an error no finer level would lower by more than that
+// (the curve stays an over-estimate, so the target still holds; what it costs is samples a finer
+// level would have saved elsewhere).
+double represented_error(const SampleOptions& o) {
+  return std::max(kRepresented, kRepresentedShare * o.target_rmse * o.target_rmse * 3.0 / kCalibration);
+}
 
 // The estimate of one face (goal: the area sampler's texture-space error without sampling the
 // face at every r). The face's covered texels are read once (value, sRGB value, face
@@ -183,8 +196,8 @@ constexpr double kRepresented = 0.03;
 // values at every texel. A coarser shared edge at level e (the layout gives an edge the lowest
 // level of its faces) replaces the edge's slots by the linear blend of the slots at the coarse
 // positions; what that adds is measured per edge, on the texels of the cells touching it. Levels
-// are measured upwards and stop at the first whose error is below kRepresented per texel.
-FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi, CurveScratch& sc) {
+// are measured upwards and stop at the first whose error is below `represented` per texel.
+FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi, double represented, CurveScratch& sc) {
   const Image& image = images[mesh.face_image[f]];
   FaceCurve out;
   out.hi = hi;
@@ -406,7 +419,7 @@ FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi, Cu
         }
         edge_extra[(size_t(r) * kEdgeLevels + (r - el - 1)) * size + k] = std::max(0.0, wr * extra);
       }
-    if (out.error[r] <= kRepresented * out.texels) break;
+    if (out.error[r] <= represented * out.texels) break;
   }
   out.measured = std::min(r, hi);
   for (int l = out.measured + 1; l <= hi; ++l) out.error[l] = out.error[out.measured];
@@ -563,9 +576,10 @@ void choose_levels_with_progress(const Mesh& mesh, const Image* images, size_t i
   std::vector<FaceCurve> curves(F);
   parallel_for(F, 8, o.threads, [&](size_t begin, size_t end) {
     CurveScratch scratch;
+    const double represented = represented_error(o);
     for (size_t f = begin; f < end && !progress.cancelled(); ++f) {
       const Image& image = images[mesh.face_image[f]];
-      curves[f] = face_curve(mesh, f, images, density_level(mesh, f, image, o), scratch);
+      curves[f] = face_curve(mesh, f, images, density_level(mesh, f, image, o), represented, scratch);
     }
   }, &progress);
   progress.check();

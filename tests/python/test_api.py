@@ -141,6 +141,33 @@ def test_error_target_lands_near_its_target():
     assert fine > coarse  # a lower target buys more samples
 
 
+def test_error_target_stops_on_represented_faces():
+    """face_curve stops measuring a face at the first level that represents it (flat faces after
+    r = 0); the levels above repeat that error. Half flat, half detailed: the flat faces stay at
+    vertex colors under every target, the detailed ones are refined, more for a lower target. (No RMSE
+    bound here: the step at u = 0.5 lies on shared edges, where the estimate is optimistic by
+    40-50% with or without the stop, e.g. rmse:1 -> 1.40, rmse:3 -> 4.48, as at 094dde0.)"""
+    mesh = mc.Mesh(*grid(8))
+    y, x = np.mgrid[0:128, 0:128] / 128
+    px = (255 * np.stack([0.5 + 0.4 * np.sin(12 * x + 4 * y), 0.5 + 0.4 * np.cos(18 * y), 0.3 + 0.5 * x * y], -1)).astype(np.uint8)
+    px[:, :64] = 180  # the left half flat: faces with u < 0.5 hold no detail
+    image = mc.Image(px, "srgb")
+    uv = np.asarray(mesh.corner_uvs).reshape(-1, 3, 2)
+    # Flat: the faces whose taps and texels all read the flat value (the columns of faces at
+    # u = 0 and u = 0.5 tap across the step: repeat wrap at u = 0).
+    flat = (uv[:, :, 0].min(1) > 0.125 - 1e-6) & (uv[:, :, 0].max(1) < 0.375 + 1e-6)
+    assert flat.sum() == 32
+    samples = []
+    for target in (1.0, 2.0):
+        colors = mc.sample(mesh, [image], method="area", resolution=f"rmse:{target}")
+        r = np.asarray(colors.face_r)
+        assert (r[flat] == 0).all(), (target, r[flat])
+        detailed = uv[:, :, 0].min(1) > 0.5 - 1e-6
+        assert (r[detailed] > 0).all(), (target, r[detailed])
+        samples.append(colors.sample_count)
+    assert samples[0] > samples[1]
+
+
 def test_several_images_and_wrap_modes():
     positions, sizes, corners, uvs = grid(2)
     face_image = np.array([0, 1] * 4, np.int32)
