@@ -3,13 +3,14 @@ and packed, with seconds per stage and peak memory; packing speed on spot (issue
 seconds against faces and against texels over more than two decades each, with the fitted
 exponent (seconds ~ n^k).
 
-    PYTHONPATH=python /usr/bin/python3 bench/scale.py [--out bench/out] [--threads 2] [--r R]
+    PYTHONPATH=python /usr/bin/python3 bench/scale.py [--out bench/out] [--threads 2] [--r R] [--resolution RES]
         [--skip-large] [--skip-spot] [--skip-sweep] [--skip-other-goals]
 
 The model is a flat n x n grid split into 2 n^2 triangles (n = 708: 1,002,528 triangles) with
 UV = position, the texture a procedural pattern (smooth gradients, spots, stripes). Resolution:
 the default policy and method (SampleOptions()), or a fixed r with --r (the issue 5 figures used
-r = 2: S = 4, about 8M samples, half the texel count). Each large case runs in a child process
+r = 2: S = 4, about 8M samples, half the texel count), or any resolution with --resolution (auto,
+rmse:X: the level choice is then timed apart and reported inside the sample seconds). Each large case runs in a child process
 and reports its own peak resident memory (ru_maxrss), which sees the C++ allocations; "after
 load" is the mesh and the image alone.
 
@@ -96,8 +97,17 @@ def measure(n, size, r, method, threads, pack):
     # swapping the machine; the row then says so.
     options.max_bytes = int(GOAL6_MIB) << 20
     t = time.perf_counter()
+    t_choose = None
     try:
-        colors = mc.sample(mesh, [image], options)
+        if isinstance(options.resolution, str) and options.resolution != "density":
+            # A per-face policy (auto, rmse:X): its level choice timed apart (what sample() does
+            # first), then the sampling at those levels; sample_seconds counts both.
+            from meshcolors import _core
+            face_r = _core._choose_levels(mesh, [image], options)
+            t_choose = time.perf_counter() - t
+            colors = mc.sample(mesh, [image], options, face_r=face_r)
+        else:
+            colors = mc.sample(mesh, [image], options)
     except MemoryError as e:
         return {"n": n, "faces": int(mesh.face_count), "texels": size * size, "r": r, "method": options.method,
                 "resolution": options.resolution, "threads": threads, "error": str(e), "rss_loaded_mib": loaded,
@@ -107,6 +117,7 @@ def measure(n, size, r, method, threads, pack):
     row = {"n": n, "faces": int(mesh.face_count), "texels": size * size, "r": r, "method": options.method,
            "resolution": options.resolution, "threads": threads, "samples": int(colors.sample_count),
            "generate_seconds": t_generate, "build_seconds": t_build, "sample_seconds": t_sample,
+           "choose_seconds": t_choose,
            "rss_loaded_mib": loaded, "rss_sample_mib": after_sample}
     if pack:
         t = time.perf_counter()
@@ -239,6 +250,9 @@ def main():
     ap.add_argument("--out", default=str(ROOT / "bench" / "out"))
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--r", type=int, default=None, help="fixed r for the large case (default: the default policy)")
+    ap.add_argument("--resolution", default=None,
+                    help="resolution of the large case, e.g. auto or rmse:2 (overrides --r; default: the default policy); "
+                         "a per-face policy's level choice is timed apart (choose_seconds, counted in sample)")
     ap.add_argument("--method", default=None, help="sampling method (default: SampleOptions' default)")
     ap.add_argument("--sweep-r", type=int, default=2, help="fixed r of the faces/texels sweeps")
     ap.add_argument("--n", type=int, default=708, help="grid size of the large model (2 n^2 triangles)")
@@ -271,7 +285,7 @@ def main():
         lines.append("")
         print("\n".join(lines[-len(spot["rows"]) - 3:]), flush=True)
     if not a.skip_large:
-        big = run_case(a.n, a.size, a.r, a.method, a.threads, True)
+        big = run_case(a.n, a.size, a.resolution if a.resolution is not None else a.r, a.method, a.threads, True)
         result["large"] = big
     if "large" in result and "error" in result["large"]:
         lines += [f"large: {big['faces']} triangles, {a.size}x{a.size} texture, {big['method']} at {big['resolution']}: "
@@ -282,7 +296,9 @@ def main():
         stages = ", ".join(f"{k} {v:.2f} s" for k, v in big["pack_stages"].items())
         lines += [f"large: {big['faces']} triangles, {a.size}x{a.size} texture, {big['method']} at {big['resolution']}, "
                   f"{big['samples']} samples: generate {big['generate_seconds']:.2f} s, build {big['build_seconds']:.2f} s "
-                  f"(not counted); sample {big['sample_seconds']:.2f} s + pack {big['pack_seconds']:.2f} s ({stages}) = "
+                  f"(not counted); sample {big['sample_seconds']:.2f} s"
+                  f"{'' if big.get('choose_seconds') is None else ' (choosing levels ' + format(big['choose_seconds'], '.2f') + ' s of it)'}"
+                  f" + pack {big['pack_seconds']:.2f} s ({stages}) = "
                   f"{total:.2f} s; peak {big['rss_peak_mib']:.0f} MiB (mesh + image alone {big['rss_loaded_mib']:.0f} MiB, "
                   f"after sampling {big['rss_sample_mib']:.0f} MiB); base image {big['base_size'][0]}x{big['base_size'][1]}, "
                   f"{big['levels']} levels, paired {big['paired_fraction']:.1%}", ""]
