@@ -43,16 +43,18 @@ constexpr int kEdgeLevels = 2;
 // about 7% optimistic in RMSE, 1.15 in squared error. Fitted on the two models the bench reports.
 constexpr double kCalibration = 1.15;
 
-// Auto: a face covering fewer texel centres than this keeps its density level. The estimate
-// measures the error at the texel centres only; on a face that holds few of them, what the
-// render shows between them (the interpolated texture, a step at a Clip border) goes unseen.
-// Measured in Cycles (tests/blender/test_real_models.py, faces of 2-32 texels): clip_cubic
-// rendered 40.5 / 33.8 dB under the estimate (texel-centre PSNR 30.5) and 50.5 / 51.0 at density
-// (texel-centre PSNR 31.7); mapping_texture 51.3 / 38.3 against 67.1 / 43.6. The threshold, measured:
-// 16 left mapping_texture at 38.6 dB, 24 passed every case; 32 keeps a margin. Spot's samples per
-// texel at 0 / 16 / 24 / 32 / 48 / 64: 0.95 / 1.02 / 1.10 / 1.25 / 1.52 / 1.85 (RMSE 1.088 .. 1.073);
-// blub's 0.95 .. 1.01 (RMSE 0.747 throughout).
+// A face covering fewer texel centres than this is judged on a regular grid of points between
+// them instead (kJudgedGrid), and its budget under Auto counts this many texels. At the texel
+// centres alone, what the render shows between them (the interpolated texture, a step at a Clip
+// border) goes unseen: clip_cubic (tests/blender/test_real_models.py, faces of 2-32 texels)
+// rendered 40.5 / 33.8 dB in Cycles under that estimate (texel-centre PSNR 30.5) against 50.5 /
+// 51.0 at density (texel-centre PSNR 31.7); mapping_texture 51.3 / 38.3 against 67.1 / 43.6.
+// Holding such faces at their density level instead passed every case from 24 texels up, but
+// stored density's 7.7 samples per texel on a mesh of small faces (1M triangles on 4096^2); it
+// is kept where density_scale > 1 asks for it (choose_levels_with_progress).
 constexpr double kJudgedTexels = 32;
+// Points per side of the grid a small face is judged on (kJudgedGrid^2 points, area-uniform).
+constexpr int kJudgedGrid = 6;
 
 // Texels per lattice cell the estimate reads at most on coarse levels (face_curve).
 constexpr size_t kTexelsPerCell = 16;
@@ -222,11 +224,11 @@ FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi, do
   std::vector<float>& lin = sc.lin;
   std::vector<float>& srgb = sc.srgb;
   pos.clear(), lin.clear(), srgb.clear();
-  const uint64_t stride = for_each_covered_texel(mesh, f, image, [&](int tx, int ty, double x, double y) {
-    const float* p = &image.texels[(size_t(ty) * image.width + tx) * 4];
-    float t[4] = {p[0], p[1], p[2], p[3]};
-    if (normal_map) decode_tangent_normal(tangents, float(x), float(y), t);
-    pos.push_back(float(x)), pos.push_back(float(y));
+  // One point of the estimate: its face coordinates, its value (decoded for a normal map) and the
+  // value on the error's scale.
+  auto add_point = [&](float x, float y, float* t) {
+    if (normal_map) decode_tangent_normal(tangents, x, y, t);
+    pos.push_back(x), pos.push_back(y);
     for (int c = 0; c < 4; ++c) lin.push_back(t[c]);
     // The same table as the estimate's values, so flat content estimates exactly 0.
     const float a = t[3];
@@ -237,16 +239,55 @@ FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi, do
     } else {
       for (int c = 0; c < 3; ++c) srgb.push_back(srgb8_fast(std::clamp(a > 1e-6f ? t[c] / a : 0.0f, 0.0f, 1.0f)));
     }
+  };
+  const uint64_t stride = for_each_covered_texel(mesh, f, image, [&](int tx, int ty, double x, double y) {
+    const float* p = &image.texels[(size_t(ty) * image.width + tx) * 4];
+    float t[4] = {p[0], p[1], p[2], p[3]};
+    add_point(float(x), float(y), t);
   }, kEstimateTexels, kEstimateTexels);
   auto texel_error = [normal_map](const float* source, const float* rgba) {
     return normal_map ? code_error(source, rgba) : srgb_error(source, rgba);
   };
-  const size_t n = pos.size() / 2;
-  const double w = double(stride) * double(stride);
+  size_t n = pos.size() / 2;
+  double w = double(stride) * double(stride);
   out.texels = w * double(n);
-  // Past about two lattice cells per covered texel the reconstruction gains nothing the estimate
-  // could see (its texels are the face's), and each level costs 4x the previous one.
-  if (out.texels > 0) hi = std::min(hi, int(std::ceil(0.5 * std::log2(2.0 * out.texels))) + 1);
+  glm::vec2 c[4];
+  const TexelFrame frame = face_texel_corners(mesh, f, image, c);
+  auto point_in_frame = [&](float x, float y) {
+    return size == 3 ? c[0] + x * (c[1] - c[0]) + y * (c[2] - c[0])
+                     : (1 - x) * (1 - y) * c[0] + x * (1 - y) * c[1] + x * y * c[2] + (1 - x) * y * c[3];
+  };
+  // A face of few texel centres is judged between them (kJudgedTexels): the filtered texture
+  // (wrap, clip, interpolation as the samplers read it) at an area-uniform grid of points, each
+  // standing for an equal share of the face's texels. `quadrature` counts the points that stand
+  // for the area integral below.
+  double quadrature = out.texels;
+  if (n > 0 && out.texels < kJudgedTexels) {
+    pos.clear(), lin.clear(), srgb.clear();
+    auto judge = [&](float x, float y) {
+      float t[4];
+      const glm::vec2 q = point_in_frame(x, y);
+      fetch_bilinear(image, frame, q.x, q.y, t);
+      add_point(x, y, t);
+    };
+    constexpr float N = float(kJudgedGrid);
+    for (int j = 0; j < kJudgedGrid; ++j)
+      for (int i = 0; i < kJudgedGrid; ++i) {
+        if (size == 4) {
+          judge((float(i) + 0.5f) / N, (float(j) + 0.5f) / N);
+          continue;
+        }
+        // The centroids of the triangle's N^2 sub-triangles (N(N+1)/2 up, N(N-1)/2 down).
+        if (i + j < kJudgedGrid) judge((float(i) + 1.0f / 3) / N, (float(j) + 1.0f / 3) / N);
+        if (i + j < kJudgedGrid - 1) judge((float(i) + 2.0f / 3) / N, (float(j) + 2.0f / 3) / N);
+      }
+    n = pos.size() / 2;
+    w = out.texels / double(n);
+    quadrature = double(n);
+  }
+  // Past about two lattice cells per covered texel (or judged point) the reconstruction gains
+  // nothing the estimate could see, and each level costs 4x the previous one.
+  if (out.texels > 0) hi = std::min(hi, int(std::ceil(0.5 * std::log2(2.0 * std::max(out.texels, quadrature)))) + 1);
   out.hi = hi;
   out.error.assign(hi + 1, 0.0);
   if (n == 0) {
@@ -258,12 +299,9 @@ FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi, do
     out.edge_extra.assign(size_t(kEdgeLevels) * size, 0.0);
     return out;
   }
-  glm::vec2 c[4];
-  const TexelFrame frame = face_texel_corners(mesh, f, image, c);
   auto tap = [&](uint32_t i, uint32_t j, uint32_t S, float* dst) {
     const float x = float(i) / float(S), y = float(j) / float(S);
-    const glm::vec2 q = size == 3 ? c[0] + x * (c[1] - c[0]) + y * (c[2] - c[0])
-                                  : (1 - x) * (1 - y) * c[0] + x * (1 - y) * c[1] + x * y * c[2] + (1 - x) * y * c[3];
+    const glm::vec2 q = point_in_frame(x, y);
     fetch_bilinear(image, frame, q.x, q.y, dst);
     if (normal_map) decode_tangent_normal(tangents, x, y, dst);
   };
@@ -380,7 +418,7 @@ FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi, do
     // lattice finer than the texels they would pull each slot onto the nearest texel, which the
     // area sampler (integrating the bilinear texture) does not. Measured on spot at uniform
     // r = 5 (about 6 cells per texel): 0.67 estimated without this, 1.09 measured.
-    const float coverage = float(std::min(1.0, out.texels / (double(S) * S)));
+    const float coverage = float(std::min(1.0, quadrature / (double(S) * S)));
     for (uint64_t s = 0; s < slots; ++s)
       if (den[s] > 0)
         for (int ch = 0; ch < 4; ++ch)
@@ -451,7 +489,7 @@ class Allocation {
  public:
   static constexpr int kSweeps = 2;
   // held[f] >= 0: face f sits at that level whatever the price (the faces the estimate cannot
-  // judge: see kJudgedTexels).
+  // judge: no texel centre inside).
   Allocation(const Mesh& mesh, const std::vector<FaceCurve>& curves, const std::vector<int>& held)
       : mesh_(mesh), curves_(curves), held_(held) {
     r_.assign(mesh.face_count(), 0);
@@ -600,16 +638,20 @@ void choose_levels_with_progress(const Mesh& mesh, const Image* images, size_t i
   }, &progress);
   progress.check();
   // Faces the estimate cannot judge keep their density level: no texel centre inside (unknown),
-  // or, under Auto, fewer than kJudgedTexels of them.
+  // or, under Auto with density_scale above 1, fewer than kJudgedTexels of them: that scale says
+  // the render magnifies the texture past its texels (pixel art: its 16^2 texture on a hull
+  // rendered 39.7 dB (Linear, scale 8) and 32.5 (Closest, scale 32) judged on kJudgedGrid points,
+  // 45.1 / 43.1 held). Auto's budget counts at least kJudgedTexels per judged face (what a
+  // small face is judged on).
   std::vector<int> held(F, -1);
   std::vector<uint8_t> top(F, 0);  // each face's highest level: its cap, or the level it is held at
   double judged_texels = 0;
   for (size_t f = 0; f < F; ++f) {
     const FaceCurve& c = curves[f];
-    if (c.unknown || (o.policy == Policy::Auto && c.texels < kJudgedTexels))
+    if (c.unknown || (o.policy == Policy::Auto && o.density_scale > 1 && c.texels < kJudgedTexels))
       held[f] = density_level(mesh, f, images[mesh.face_image[f]], o), top[f] = uint8_t(held[f]);
     else
-      judged_texels += c.texels, top[f] = uint8_t(c.hi);
+      judged_texels += std::max(c.texels, kJudgedTexels), top[f] = uint8_t(c.hi);
   }
   Allocation alloc(mesh, curves, held);
   // The estimate's squared error against texture_error's on the area result, measured on spot

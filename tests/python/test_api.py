@@ -115,16 +115,33 @@ def test_auto_stays_within_its_sample_budget():
     assert set(mc.sample(mesh, [flat], resolution="auto").face_r) == {0}
 
 
-def test_auto_keeps_faces_of_few_texels_at_their_density_level():
-    """A magnified texture (3 texels per face): the estimate, which reads only texel centres, does
-    not judge such faces, so they keep the density level, outside the budget per texel (in Cycles
-    the 1.5-per-texel budget rendered clip_cubic at 33.8 dB, density 51.0)."""
+def test_auto_judges_faces_of_few_texels_between_their_centres():
+    """A magnified texture (3 texels per face): read at its texel centres only, the estimate missed
+    what the render shows between them (in Cycles clip_cubic rendered 33.8 dB under that estimate
+    and the 1.5-per-texel budget, density 51.0). Judged on points between the centres, magnified
+    noise goes up to the density level, past 1.5 samples per texel."""
     mesh = mc.Mesh(*grid(4))
     image = mc.Image(noise_image(8, 8), "srgb")
     density = mc.sample(mesh, [image], resolution="density")
     auto = mc.sample(mesh, [image], resolution="auto")
     assert list(auto.face_r) == list(density.face_r) and max(auto.face_r) > 0
     assert auto.sample_count > 1.5 * mc.texture_error(mesh, [image], auto).texels
+
+
+def test_auto_lowers_small_faces_of_smooth_content():
+    """Small faces are judged, not held at their density level: on smooth content (a periodic
+    wave, repeat wrap, 3.7 texels per face) a dense mesh gets far fewer samples than density's
+    (holding them stored 7.7 samples per texel on 1M triangles over 4096^2)."""
+    mesh = mc.Mesh(*grid(48))
+    u = (np.arange(128, dtype=np.float32) + 0.5) / 128
+    wave = 0.5 + 0.3 * np.sin(2 * np.pi * u)
+    px = np.stack(np.broadcast_arrays(wave[None, :], wave[:, None], np.full((1, 1), 0.5, np.float32)), -1)
+    image = mc.Image(np.ascontiguousarray(px, dtype=np.float32), "linear")
+    density = mc.sample(mesh, [image], resolution="density")
+    auto = mc.sample(mesh, [image], resolution="auto")
+    assert max(density.face_r) >= 2
+    assert auto.sample_count < 0.5 * density.sample_count
+    assert mc.texture_error(mesh, [image], auto).rmse <= 0.85
 
 
 def test_auto_keeps_a_sliver_at_its_density_level():

@@ -296,9 +296,10 @@ struct SampleOptions {
   Policy policy = Policy::Auto;
   int fixed_r = 4;             // Policy::Fixed: r for every face
   int max_r = 8;               // cap for Density, ErrorTarget and Auto (<= kMaxLevel)
-  double density_scale = 1.0;  // Density: S_f >= scale * longest UV edge in source texels
+  double density_scale = 1.0;  // Density: S_f >= scale * longest UV edge in source texels; Auto: above 1, faces of
+                               // < 32 texel centres take that density level (a magnified texture, e.g. pixel art)
   double target_rmse = 0.85;   // ErrorTarget, Auto: the mesh's texture-space RMSE, 8-bit sRGB scale (normal maps: code scale)
-  double sample_budget = 1.5;  // Auto: at most this many samples per covered source texel of the faces it judges (>= 32 texels)
+  double sample_budget = 1.5;  // Auto: at most this many samples per covered source texel (a face counts >= 32)
   double supersample = 1.0;    // area/fit quadrature cells per source texel along a lattice cell
   int max_quadrature = 64;     // cap on quadrature subdivisions per lattice cell edge
   Weighting weighting = Weighting::Texture;
