@@ -180,7 +180,7 @@ const std::vector<Field<SampleOptions>>& sample_fields() {
       {"resolution", "an int r (every face S = 2**r), 'density' (S_f from the source's texel density), "
                      "'rmse:X' (the fewest samples whose estimated texture-space RMSE, 8-bit sRGB scale, is at "
                      "most X) or 'auto' (the default: the same for target_rmse, with at most sample_budget samples "
-                     "per covered source texel; faces of fewer than 32 texels keep their density level)",
+                     "per covered source texel; faces of fewer than 32 texel centres judged on points between them)",
        get_resolution, set_resolution},
       MC_INT(O, fixed_r, "the r of an int resolution (setting resolution = r sets it); kept under other policies"),
       MC_FLOAT(O, target_rmse, "the X of resolution = 'rmse:X' (which sets it) and the target of 'auto'"),
