@@ -3,7 +3,12 @@
 end, with the seconds of every stage, the .blend's bytes and the bytes of every exported file.
 
     /usr/bin/python3 bench/output_size.py [--out DIR] [--size 4096] [--n 24] [--render] [--keep]
-                                         [-- EXTRA CLI OPTIONS]
+                                         [--resolution default,auto] [-- EXTRA CLI OPTIONS]
+
+--resolution: the CLI's resolution policies to run, comma-separated, each once ("default": the
+CLI's own default, no option given; others are passed as --resolution X). The goal lines give the
+first one's figures (the default policy's) with the others' in brackets; a policy that is the
+default already is not run twice.
 
 The model: a cube-sphere (6 faces x n x n quads, split into 2 triangles each: n = 24 gives 6912
 triangles) with a low-frequency bumpy surface; each cube face is cut into 4 x 4 charts, each chart
@@ -167,24 +172,54 @@ def run_cli(model: Path, outdir: Path, render: bool, extra):
     return fig
 
 
-FIGURES = {}
+FIGURES = {}   # per policy label (the first is the default's): the figures of main()'s last run
 
 
 def goals():
-    """[(goal_name, met, figures)] of goal 7 from the last run (main() fills FIGURES); measured
-    now, with the defaults, when nothing ran yet (bench/run.py asks for it)."""
+    """[(goal_name, met, figures)] of goal 7 from the last run (main() fills FIGURES): the
+    default policy's figures decide, the other policies' are printed beside them; measured now,
+    with the defaults, when nothing ran yet (bench/run.py asks for it)."""
     if not FIGURES:
         main([])
-    f = FIGURES
-    if not f:
+    if not FIGURES:
         return [("7 convert, .blend, export", False, "the measurement did not finish")]
-    files = ", ".join("%s %.1f MB" % (os.path.basename(k), v / 1e6) for k, v in sorted(f["export_files"].items()))
+    labels = list(FIGURES)
+    f = FIGURES[labels[0]]
+
+    def others(fmt):
+        return "".join("; %s: %s" % (k, fmt(FIGURES[k])) for k in labels[1:])
+
+    def files(g):
+        return ", ".join("%s %.1f MB" % (os.path.basename(k), v / 1e6) for k, v in sorted(g["export_files"].items()))
+
+    def conv(g):
+        return "%.1f s (%d samples)" % (g["convert_seconds"], g["samples"])
+
+    def blend(g):
+        return "%.1f MB" % (g["blend_bytes"] / 1e6)
+
+    def export(g):
+        return "%.2f s, %.1f MB in %d files (%s)" % (g["export_seconds"], sum(g["export_files"].values()) / 1e6,
+                                                     len(g["export_files"]), files(g))
+
     return [("7 convert <= 30 s", f["convert_seconds"] <= GOALS["convert_seconds"],
-             "%.1f s (%d triangles, %d^2 texture, %d samples)" % (f["convert_seconds"], f["triangles"], f["size"], f["samples"])),
-            ("7 .blend <= 200 MB", f["blend_bytes"] <= GOALS["blend_bytes"], "%.1f MB" % (f["blend_bytes"] / 1e6)),
+             "%s: %.1f s (%d triangles, %d^2 texture, %d samples)%s" % (
+                 labels[0], f["convert_seconds"], f["triangles"], f["size"], f["samples"], others(conv))),
+            ("7 .blend <= 200 MB", f["blend_bytes"] <= GOALS["blend_bytes"], "%s: %s%s" % (labels[0], blend(f), others(blend))),
             ("7 export <= 5 s", f["export_seconds"] <= GOALS["export_seconds"],
-             "%.2f s, %.1f MB in %d files (%s)" % (f["export_seconds"], sum(f["export_files"].values()) / 1e6,
-                                                   len(f["export_files"]), files))]
+             "%s: %s%s" % (labels[0], export(f), others(export)))]
+
+
+def blend_images(blend):
+    """{image name: packed bytes} of a saved .blend (Blender run on it), {} when that fails."""
+    code = ("import bpy, json; print('MCIMAGES' + json.dumps({i.name: (i.packed_file.size if i.packed_file else 0) "
+            "for i in bpy.data.images}))")
+    proc = subprocess.run(["blender", "-b", "--factory-startup", str(blend), "--python-expr", code],
+                          capture_output=True, text=True)
+    for line in proc.stdout.splitlines():
+        if line.startswith("MCIMAGES"):
+            return json.loads(line[len("MCIMAGES"):])
+    return {}
 
 
 def main(argv=None):
@@ -199,6 +234,8 @@ def main(argv=None):
     ap.add_argument("--n", type=int, default=24, help="quads per cube-face side (2 x 6 n^2 triangles)")
     ap.add_argument("--render", action="store_true", help="also render (Cycles) as the CLI does by default")
     ap.add_argument("--keep", action="store_true", help="keep the temporary folder")
+    ap.add_argument("--resolution", default="default,auto",
+                    help="policies to run, comma-separated (default: the CLI's default, then auto)")
     a = ap.parse_args(argv)
     work = Path(a.out) if a.out else Path(tempfile.mkdtemp(prefix="mc_output_size_"))
     work.mkdir(parents=True, exist_ok=True)
@@ -206,31 +243,43 @@ def main(argv=None):
         t = time.perf_counter()
         model, tris = make_model(work, a.size, a.n)
         gen = time.perf_counter() - t
-        out = work / "out"
-        if out.exists():
-            shutil.rmtree(out)
-        fig = run_cli(model, out, a.render, extra)
-        obj = next(iter(fig["objects"].values()))
-        files = {os.path.relpath(p, out / "mct"): os.path.getsize(p) for p in fig["mct_files"]}
-        FIGURES.update(size=a.size, triangles=tris, samples=int(obj.get("samples", 0)),
-                       convert_seconds=float(fig["convert_seconds"]), export_seconds=float(fig["export_seconds"]),
-                       blend_bytes=os.path.getsize(fig["blend"]), export_files=files)
         print("model: %d triangles, %d^2 noisy texture, made in %.1f s (%s)" % (tris, a.size, gen, model))
-        print("stages (s): import %.2f  convert %.2f  export %.2f  render %s  save %.2f  | CLI wall %.1f"
-              % (fig["import_seconds"], fig["convert_seconds"], fig["export_seconds"],
-                 "%.2f" % fig["renders"]["seconds"] if fig.get("renders") else "-", fig["save_seconds"],
-                 fig["cli_wall_seconds"]))
-        print("convert breakdown (s): %s" % ", ".join("%s %.2f" % (k, v) for k, v in obj.items()
-                                                     if k.endswith("_seconds") and isinstance(v, (int, float))))
-        for p in fig["mct_files"]:
-            if p.endswith("_mct.json"):
-                st = json.load(open(p)).get("seconds", {})
-                print("export breakdown (s): %s" % ", ".join("%s %.2f" % kv for kv in st.items()))
-        print("samples %d, texture PSNR %s dB" % (FIGURES["samples"], "%.2f" % obj["error_psnr"] if "error_psnr" in obj else "-"))
-        print(".blend: %d bytes (%.1f MB)" % (FIGURES["blend_bytes"], FIGURES["blend_bytes"] / 1e6))
-        for k, v in sorted(files.items()):
-            print("export file %-40s %12d bytes" % (k, v))
-        print("export total %d bytes" % sum(files.values()))
+        FIGURES.clear()
+        for policy in [p.strip() for p in a.resolution.split(",") if p.strip()]:
+            if policy in FIGURES:
+                continue  # the default is this policy: not run twice
+            out = work / ("out_" + policy.replace(":", "_"))
+            if out.exists():
+                shutil.rmtree(out)
+            opt = [] if policy == "default" else ["--resolution", policy]
+            fig = run_cli(model, out, a.render, opt + extra)
+            obj = next(iter(fig["objects"].values()))
+            label = str(obj.get("resolution", policy)) if policy == "default" else policy
+            if label in FIGURES:
+                continue  # the default is this policy: not run twice
+            files = {os.path.relpath(p, out / "mct"): os.path.getsize(p) for p in fig["mct_files"]}
+            FIGURES[label] = dict(size=a.size, triangles=tris, samples=int(obj.get("samples", 0)),
+                                  convert_seconds=float(fig["convert_seconds"]), export_seconds=float(fig["export_seconds"]),
+                                  blend_bytes=os.path.getsize(fig["blend"]), export_files=files)
+            print("== policy %s%s" % (label, " (the default)" if policy == "default" else ""))
+            print("stages (s): import %.2f  convert %.2f  export %.2f  render %s  save %.2f  | CLI wall %.1f"
+                  % (fig["import_seconds"], fig["convert_seconds"], fig["export_seconds"],
+                     "%.2f" % fig["renders"]["seconds"] if fig.get("renders") else "-", fig["save_seconds"],
+                     fig["cli_wall_seconds"]))
+            print("convert breakdown (s): %s" % ", ".join("%s %.2f" % (k, v) for k, v in obj.items()
+                                                         if k.endswith("_seconds") and isinstance(v, (int, float))))
+            for p in fig["mct_files"]:
+                if p.endswith("_mct.json"):
+                    st = json.load(open(p)).get("seconds", {})
+                    print("export breakdown (s): %s" % ", ".join("%s %.2f" % kv for kv in st.items()))
+            print("samples %d, texture PSNR %s dB" % (FIGURES[label]["samples"],
+                                                      "%.2f" % obj["error_psnr"] if "error_psnr" in obj else "-"))
+            print(".blend: %d bytes (%.1f MB); packed images: %s" % (
+                FIGURES[label]["blend_bytes"], FIGURES[label]["blend_bytes"] / 1e6,
+                ", ".join("%s %.1f MB" % (k, v / 1e6) for k, v in blend_images(fig["blend"]).items() if v) or "none"))
+            for k, v in sorted(files.items()):
+                print("export file %-40s %12d bytes" % (k, v))
+            print("export total %d bytes" % sum(files.values()))
         for name, met, figs in goals():
             print("goal %-22s %-8s %s" % (name, "met" if met else "NOT met", figs))
     finally:

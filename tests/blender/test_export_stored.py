@@ -41,3 +41,15 @@ def test_half_float_default_and_32bit_option(exported):
     assert exported["packed_float32"] > 1.5 * exported["packed_half"], exported
     assert exported["float32_level0_max_difference"] == 0.0
     assert set(exported["float32_export"]) == {"base.png", "atlas.png"}
+
+
+def test_atlas_is_not_stored_and_comes_back_the_same(exported):
+    """Issue 13: the preview's mip atlas is not packed into the .blend (it was 309 of 777 MB on
+    the 4096^2 scan); the preview makes it from the stored samples, in the stored layout, with the
+    stored level 0 as its level-0 region, and the same again after the file is reopened."""
+    first, again = exported["atlas"], exported["atlas_after_reload"]
+    assert not exported["atlas_image_before_preview"] and not exported["atlas_image_saved"]
+    assert not first["packed"] and first["layout_as_stored"] and again["layout_as_stored"]
+    assert again["digest"] == first["digest"]
+    assert first["level0_max_difference"] <= 1e-3, first  # half level 0 vs half samples packed again
+    assert exported["float32_atlas"]["level0_max_difference"] == 0.0, exported["float32_atlas"]

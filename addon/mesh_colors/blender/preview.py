@@ -148,6 +148,41 @@ def shader():
     return _shader
 
 
+ATLAS_KEY = "mesh_colors_atlas_of"  # custom property: the conversion hash an atlas image was made for
+
+
+def atlas_image(obj):
+    """The mip atlas image of a converted object for the preview, or None when it cannot be had
+    (the object was not converted with samples, or its mesh changed since: the preview then draws
+    level 0 only). The conversion does not store the atlas (store.py ATLAS_NOTE): it is packed
+    again here from the stored samples, as export does, once per conversion and session, into an
+    unpacked float image that has no users, so saving the .blend does not write it. An atlas that
+    an older version packed into the .blend is used as it is."""
+    info = obj[store.PROP]
+    name = info.get("atlas", "") or ""
+    img = bpy.data.images.get(name) if name else None
+    if img is not None and (img.packed_file is not None or img.get(ATLAS_KEY) == info.get("hash")):
+        return img
+    from . import export
+    try:
+        mct = export.stored_texture(obj, for_files=False)
+    except ValueError as exc:
+        print("Mesh Colors preview: %s: no mip atlas (%s); drawing level 0 only" % (obj.name, exc))
+        return None
+    a = mct.atlas()
+    h, w = a.shape[:2]
+    if img is not None:
+        bpy.data.images.remove(img)
+    img = bpy.data.images.new(name or "MC %s atlas" % obj.name, w, h, alpha=True, float_buffer=True)
+    cs = store.linear_colorspace_name()
+    if cs:
+        img.colorspace_settings.name = cs
+    img.alpha_mode = 'PREMUL'
+    img.pixels.foreach_set(np.ascontiguousarray(a[::-1], np.float32).ravel())
+    img[ATLAS_KEY] = info.get("hash")
+    return img
+
+
 def preview_arrays(obj):
     """Per-triangle-corner arrays for the preview batch (numpy; also used by tests).
 
@@ -166,7 +201,7 @@ def preview_arrays(obj):
     cv = np.empty(len(me.loops), np.int32)
     me.loops.foreach_get("vertex_index", cv)
     pos = co.reshape(-1, 3)[cv[loops]]
-    atlas_img = bpy.data.images.get(info.get("atlas", "") or "")
+    atlas_img = atlas_image(obj) if "mc_u_s" in me.attributes and "mc_u_d" in me.attributes else None
     level0 = bpy.data.images[info["image"]]
     layout = json.loads(info.get("preview_layout", "{}") or "{}")
     nl = len(me.loops)

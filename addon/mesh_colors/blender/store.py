@@ -1,12 +1,13 @@
 """Writing a conversion result into the blend data (main thread only).
 
 What a converted object gets:
-- image "MC <object>" (level-0 MCT, EXR packed into the .blend, linear, premultiplied),
-  "MC <object> atlas" (the mip atlas, for the viewport preview) and "MC <object> samples" (the
-  sampled mesh colors themselves, RGBA, one sample per texel in storage order, packed: what export
-  packs again, so files do not depend on anything kept in memory). All three half float by
-  default (Settings.half_float; 32-bit float without it), lossless PIZ/ZIP EXR (io/exr.py): see
-  HALF_NOTE below;
+- image "MC <object>" (level-0 MCT, EXR packed into the .blend, linear, premultiplied) and
+  "MC <object> samples" (the sampled mesh colors themselves, RGBA, one sample per texel in
+  storage order, packed: what export packs again, so files do not depend on anything kept in
+  memory). Both half float by default (Settings.half_float; 32-bit float without it), lossless
+  PIZ/ZIP EXR (io/exr.py): see HALF_NOTE below. The mip atlas of the viewport preview is not
+  stored: it is made again from the samples when the preview first draws the object
+  (preview.atlas_image; ATLAS_NOTE below);
 - UV map "MeshColors" (level-0 UVs), corner attribute "mc_u_s" (a 3D vector (u_s, 0): a 2D
   corner attribute would be a UV map), face attributes "mc_u_d", "mc_r" and "mc_block_r" (4D
   coordinates, per-face resolution of the colors, and of the block: position in level l is
@@ -47,6 +48,9 @@ def linear_colorspace_name():
 # change 0.06% of the 8-bit export's bytes by 1-2 codes (rounding flips; the seam is unchanged)
 # and chain.exr by at most one half ulp. Packed bytes of the three images, spot at density (2.63M
 # samples): 20.9 MB as 32-bit, 7.4 MB as half (PIZ both); bench/output_size.py for a 4096^2 scan.
+# ATLAS_NOTE (issue 13, measured on bench/output_size.py's 4096^2 scan at density, 56.6M samples):
+# the packed atlas was 309 MB of the 777 MB .blend (level 0 229 MB, samples 237 MB), and only the
+# add-on's preview reads it; packing it again from the stored samples is what export does anyway.
 
 
 def float_image(name, array, half=False, data=False):
@@ -185,8 +189,11 @@ def store(obj, ex, result, digest, settings):
     prev_mats = json.loads(prev.get("converted", "[]")) if prev is not None else []
     half = settings.half_float
     img = float_image("MC %s" % obj.name, result.level0, half=half)
-    atlas = float_image("MC %s atlas" % obj.name, result.atlas, half=half)
-    atlas.use_fake_user = True
+    atlas_name = "MC %s atlas" % obj.name
+    for name in {atlas_name, prev.get("atlas", "") if prev is not None else ""}:
+        old = bpy.data.images.get(name) if name else None
+        if old is not None:  # an earlier conversion's (packed by older versions): the preview makes it again
+            bpy.data.images.remove(old)
     samples = samples_image("MC %s samples" % obj.name, result.samples, half=half)
     samples.use_fake_user = True
     store_uv(me, result.uv)
@@ -221,7 +228,7 @@ def store(obj, ex, result, digest, settings):
         "links": json.dumps(links),
         "topology": pipeline.topology_hash(ex.mesh_data.face_sizes, ex.mesh_data.corner_vertices),
         "image": img.name,
-        "atlas": atlas.name,
+        "atlas": atlas_name,  # the name preview.atlas_image gives it (not stored in the .blend)
         "samples": samples.name,
         "sample_count": int(len(result.samples)),
         "half_float": bool(half),

@@ -133,7 +133,6 @@ class Result:
     core keeps triangles and quads as they are)."""
     uv: np.ndarray               # (C,2) level-0 UV into level0, origin bottom-left
     level0: np.ndarray           # HxWx4 float32 linear premultiplied, row 0 top
-    atlas: np.ndarray            # mip atlas HxWx4 (row 0 top)
     atlas_offsets: list          # per level (x, y) texel offsets in the atlas, y up
     level_sizes: list            # per level (w, h)
     u_s: np.ndarray              # (C,2) per corner, level-0 texels
@@ -144,6 +143,13 @@ class Result:
     figures: dict = field(default_factory=dict)
     texture: object = None       # the meshcolors.MCT (tests compare against its sampler)
     maps: list = field(default_factory=list)  # MapResult per MapData, same layout as the above
+
+    @property
+    def atlas(self):
+        """The mip atlas HxWx4 (row 0 top), made when asked: the .blend does not store it (the
+        preview packs it again from the samples, blender/store.py ATLAS_NOTE), and on the 4096^2
+        scan at density it is 6063 x 14356 texels, 1.4 GB as float."""
+        return self.texture.atlas()
 
 
 @dataclass
@@ -237,7 +243,7 @@ def convert(mesh_data, images, settings, progress=None, maps=()):
         w, h = (int(v) for v in mct.level_sizes[0])
         figures["stored_bytes"] = 16 * int(conv.colors.sample_count) + 16 * w * h
         figures["maps"] = {"Base Color": map_figures(figures)}
-    return Result(uv=np.ascontiguousarray(mct.uv), level0=mct.level(0), atlas=mct.atlas(),
+    return Result(uv=np.ascontiguousarray(mct.uv), level0=mct.level(0),
                   atlas_offsets=[tuple(int(x) for x in o) for o in mct.atlas_offsets],
                   level_sizes=[tuple(int(x) for x in o) for o in mct.level_sizes],
                   u_s=np.ascontiguousarray(mct.corner_us), u_d=np.ascontiguousarray(mct.face_ud),
