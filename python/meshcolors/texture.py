@@ -57,7 +57,7 @@ from . import _core
 from ._core import TextureOptions, TextureStats
 from ._options import check_progress, options_with
 
-__all__ = ["MCT", "pack", "read_texture", "colors_from_array", "sample_count"]
+__all__ = ["MCT", "pack", "read_texture", "colors_from_array", "sample_count", "sample_texels"]
 
 _CONTAINERS = ("chain", "atlas", "base")
 
@@ -102,6 +102,70 @@ def colors_from_array(mesh, face_r, colors) -> "_core.MeshColors":
 def sample_count(mesh, face_r) -> int:
     """Number of stored samples of mesh colors with per-internal-face levels `face_r`."""
     return int(_core._sample_count(mesh, np.asarray(face_r, np.int64)))
+
+
+def _fmix32(h: np.ndarray) -> np.ndarray:
+    """MurmurHash3's 32-bit finalizer, in place on a uint32 array."""
+    h ^= h >> np.uint32(16)
+    h *= np.uint32(0x85EBCA6B)
+    h ^= h >> np.uint32(13)
+    h *= np.uint32(0xC2B2AE35)
+    h ^= h >> np.uint32(16)
+    return h
+
+
+def _index_codes(n: int) -> np.ndarray:
+    """(n, 4) float32 code of every sample index i: i mod 4096, i / 4096 and two 23-bit hashes
+    (integers, exact in float32). A hash that is nearly linear in i (a multiplicative one) would
+    let an extra texel c1 + c2 - c0 carry the code of index i1 + i2 - i0 (seen on spot): these are
+    MurmurHash3's finalizer, of i and of i + 2^31 (mod 2^32)."""
+    i = np.arange(n, dtype=np.uint64 if n > 1 << 32 else np.uint32)
+    enc = np.empty((n, 4), np.float32)
+    enc[:, 0] = i & 4095
+    enc[:, 1] = i >> 12
+    mask = np.uint32((1 << 23) - 1)
+    h = _fmix32(i.astype(np.uint32))
+    enc[:, 2] = h & mask
+    i = i.astype(np.uint32)
+    i += np.uint32(1 << 31)
+    h = _fmix32(i)
+    enc[:, 3] = h & mask
+    return enc
+
+
+def sample_texels(mesh, face_r, options: Optional[TextureOptions] = None) -> np.ndarray:
+    """Where each stored sample of mesh colors with per-internal-face levels `face_r` lies in
+    level 0 of their texture: (N,) int64 flat texel index (row-major, row 0 at the top) into
+    pack(mesh, colors, options).level(0), for every colors of those levels (the layout does not
+    depend on the colors), or -1 for a sample that no texel holds as it is (faces lowered to fit
+    max_size). So level(0).reshape(-1, 4)[texels] gives the samples back, as exactly as that
+    image holds them: a level-0 image is enough to store mesh colors.
+
+    How: the texture of colors that encode their own index (_index_codes; adjust_8bit off, so no
+    texel is changed), read back from level 0: a texel is a sample's copy when all four channels
+    are that sample's code; extra texels (c1 + c2 - c0) and interpolated ones miss the two
+    hashes (odds about 2**-46 each). Costs one pack of that layout."""
+    r = np.asarray(face_r, np.int64)
+    n = sample_count(mesh, r)
+    enc = _index_codes(n)
+    o = options_with(TextureOptions, options, {}).replace(adjust_8bit=False)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # lowered faces: their samples get -1
+        lvl = pack(mesh, colors_from_array(mesh, r, enc), o).level(0)
+    px = lvl.reshape(-1, 4)
+    # the sample a texel names by its first two channels (truncated: nonsense for other texels),
+    # kept where its hash channels, then all four, are that sample's code (as 64-bit words)
+    it = np.int64 if n > (1 << 31) - 1 else np.int32
+    idx = px[:, 1].astype(it)
+    idx <<= 12
+    idx += px[:, 0].astype(it)
+    np.clip(idx, 0, n - 1, out=idx)
+    p64, e64 = px.view(np.uint64), enc.view(np.uint64)
+    hit = np.flatnonzero(e64[idx, 1] == p64[:, 1])
+    hit = hit[e64[idx[hit], 0] == p64[hit, 0]]
+    out = np.full(n, -1, np.int64)
+    out[idx[hit][::-1]] = hit[::-1]  # the first texel (row-major) of each sample
+    return out
 
 
 def read_texture(path: Union[str, os.PathLike], all_levels: bool = False, max_bytes: int = 8 << 30) -> List[np.ndarray]:

@@ -53,3 +53,15 @@ def test_atlas_is_not_stored_and_comes_back_the_same(exported):
     assert again["digest"] == first["digest"]
     assert first["level0_max_difference"] <= 1e-3, first  # half level 0 vs half samples packed again
     assert exported["float32_atlas"]["level0_max_difference"] == 0.0, exported["float32_atlas"]
+
+
+def test_samples_read_from_level0_export_the_same_bytes(exported):
+    """Issue 13: the samples are not stored twice (level 0 holds a copy of each, found again by
+    meshcolors.sample_texels): export from level 0 writes the same bytes as from a samples image
+    of their own, half and 32-bit, and the .blend holds less."""
+    assert exported["samples_in"] == "level0"
+    img32, img16 = exported["float32_samples_image"], exported["half_samples_image"]
+    assert img32["samples_in"] == img16["samples_in"] == "image"
+    assert img32["export"] == exported["float32_export"]
+    assert img16["export"] == exported["after_conversion"]
+    assert exported["packed_half"] < 0.8 * img16["packed"], (exported["packed_half"], img16["packed"])

@@ -424,3 +424,27 @@ def test_png_of_many_bands_reads_back_exactly(tmp_path):
     np.testing.assert_array_equal(back, u8)
     again = mct.write(tmp_path / "again.png")[0]
     assert open(path, "rb").read() == open(again, "rb").read()
+
+
+def test_sample_texels_find_every_sample_in_level0():
+    """Issue 13: level 0 holds a copy of every sample; sample_texels says where, for any colors
+    of those levels, so a stored level-0 image gives the samples back bit for bit (the add-on
+    stores no samples image then). Mixed resolutions (coarser shared edges, interpolated
+    boundary texels), unshared diagonals (extra texels c1 + c2 - c0: with a near-linear hash
+    their codes matched other samples' on spot), quads; lowered faces get -1."""
+    spot = load_model("spot/spot_triangulated.obj")
+    cases = [(grid(6, "mixed"), 1 + np.arange(grid(6, "mixed").face_count) % 4),
+             (spot, 2 + (np.arange(spot.face_count) * 7) % 4)]
+    for mesh, r in cases:
+        texels = mc.sample_texels(mesh, r)
+        assert texels.shape == (mc.sample_count(mesh, r),) and texels.min() >= 0
+        for seed in (1, 2):
+            colors = random_colors(mesh, r, seed=seed)
+            level0 = mc.pack(mesh, colors, adjust_8bit=False).level(0).reshape(-1, 4)
+            assert np.array_equal(level0[texels], np.asarray(colors.colors))
+    mesh = grid(8)
+    r = np.full(mesh.face_count, 6)
+    with pytest.warns(RuntimeWarning, match="lowered"):
+        lowered = mc.pack(mesh, random_colors(mesh, r, seed=3), max_size=512, adjust_8bit=False)
+    texels = mc.sample_texels(mesh, r, mc.TextureOptions(max_size=512))
+    assert np.any(texels < 0) and int(lowered.r.max()) < 6

@@ -2,7 +2,9 @@
 
 Made from what the conversion stored in the .blend, never from memory: the mesh (its faces must
 be unchanged since the conversion), the "MeshColors" UV map, the per-face levels (attribute
-mc_r), the sampled mesh colors (image "MC <object> samples") and the texture options. The core
+mc_r), the sampled mesh colors (read from the level-0 image "MC <object>" at the texels
+meshcolors.sample_texels gives, or from "MC <object> samples" where the conversion stored them on
+their own: store.py) and the texture options. The core
 packs them again for 8-bit files (extra texels adjusted, then recomputed from the rounded
 samples), so export right after a conversion, after renaming the object, after saving and
 reloading the .blend, or in another Blender session writes the same bytes.
@@ -14,6 +16,7 @@ atlas): base.png and atlas.png (8-bit sRGB), chain.exr (half, real mip levels) a
 files). The other maps of the material (issue 11) go into <folder>/<object> <map>/, the same
 files in the same layout.
 """
+import hashlib
 import json
 import os
 import time
@@ -50,22 +53,63 @@ def stored_texture(obj, for_files=True, map_name=None):
         raise ValueError("%s: the mesh changed since it was converted: convert it again" % obj.name)
     if store.UV_NAME not in me.uv_layers or "mc_r" not in me.attributes:
         raise ValueError("%s: the MeshColors UV map or the mc_r attribute was removed: convert it again" % obj.name)
-    stored = {"samples": info["samples"], "sample_count": info["sample_count"]}
+    stored = {"samples": info["samples"], "sample_count": info["sample_count"], "image": info.get("image", ""),
+              "samples_in": info.get("samples_in", "image")}
     if map_name is not None:
         stored = next((m for m in json.loads(info.get("maps", "[]")) if m["name"] == map_name), None)
         if stored is None:
             raise ValueError("%s: no stored map %r (maps: %s)" % (obj.name, map_name, ", ".join(stored_maps(obj)) or "none"))
-    img = bpy.data.images.get(stored["samples"])
-    if img is None:
-        raise ValueError("%s: its samples image %r is missing: convert it again" % (obj.name, stored["samples"]))
-    t = time.perf_counter()
-    samples = store.read_samples(img, int(stored["sample_count"]))
-    STAGE_SECONDS["read_samples"] = time.perf_counter() - t
     face_r = np.empty(len(sizes), np.int32)
     me.attributes["mc_r"].data.foreach_get("value", face_r)
     md = pipeline.MeshData(obj.name, pos, sizes, cv, extract.uv_array(me, store.UV_NAME), np.zeros(len(sizes), np.int32))
     options = mc.TextureOptions(**json.loads(info["texture_options"]))
+    t = time.perf_counter()
+    count = int(stored["sample_count"])
+    if stored.get("samples_in", "image") == "level0":
+        img = bpy.data.images.get(stored.get("image", ""))
+        if img is None:
+            raise ValueError("%s: its level-0 image %r is missing: convert it again" % (obj.name, stored.get("image")))
+        texels = level0_texels(md, face_r, options, info)
+        if len(texels) != count or np.any(texels < 0):
+            raise ValueError("%s: its level-0 image does not hold its %d samples: convert it again" % (obj.name, count))
+        samples = pixels_at(img, texels)
+    else:
+        img = bpy.data.images.get(stored["samples"])
+        if img is None:
+            raise ValueError("%s: its samples image %r is missing: convert it again" % (obj.name, stored["samples"]))
+        samples = store.read_samples(img, count)
+    STAGE_SECONDS["read_samples"] = time.perf_counter() - t
     return pipeline.repack(md, face_r, samples, options.replace(adjust_8bit=True) if for_files else options)
+
+
+_texels = {}  # the last level0_texels(): the base color's and every map's samples share them
+
+
+def level0_texels(md, face_r, options, info):
+    """meshcolors.sample_texels of the stored layout (per conversion, levels and options: made
+    once for the base color and every other map of one export)."""
+    mc = require()
+    key = (info.get("hash"), info.get("topology"), hashlib.blake2b(face_r.tobytes(), digest_size=16).hexdigest(),
+           repr(options))
+    if _texels.get("key") != key:
+        _texels.clear()
+        _texels["texels"] = mc.sample_texels(pipeline.core_mesh(mc, md, allow_degenerate=True), face_r, options)
+        _texels["key"] = key
+    return _texels["texels"]
+
+
+def pixels_at(img, texels):
+    """(N, 4) float32 texels of an image at flat indices of its rows from the top (as
+    sample_texels gives them), read from Blender's buffer (rows from the bottom) without a
+    flipped copy of the whole image."""
+    w, h = img.size[:]
+    c = img.channels
+    if c != 4:
+        raise ValueError("image %r has %d channels, not RGBA" % (img.name, c))
+    buf = np.empty(w * h * 4, np.float32)
+    img.pixels.foreach_get(buf)
+    y, x = np.divmod(texels, w)
+    return buf.reshape(-1, 4)[(h - 1 - y) * w + x]
 
 
 # What export can write, and what it writes unless asked: every container on a 4096^2 scan was

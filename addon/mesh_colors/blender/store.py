@@ -1,13 +1,15 @@
 """Writing a conversion result into the blend data (main thread only).
 
 What a converted object gets:
-- image "MC <object>" (level-0 MCT, EXR packed into the .blend, linear, premultiplied) and
-  "MC <object> samples" (the sampled mesh colors themselves, RGBA, one sample per texel in
-  storage order, packed: what export packs again, so files do not depend on anything kept in
-  memory). Both half float by default (Settings.half_float; 32-bit float without it), lossless
-  PIZ/ZIP EXR (io/exr.py): see HALF_NOTE below. The mip atlas of the viewport preview is not
-  stored: it is made again from the samples when the preview first draws the object
-  (preview.atlas_image; ATLAS_NOTE below);
+- image "MC <object>" (level-0 MCT, EXR packed into the .blend, linear, premultiplied), half
+  float by default (Settings.half_float; 32-bit float without it), lossless PIZ/ZIP EXR
+  (io/exr.py): see HALF_NOTE below. It holds a copy of every sampled mesh color, which is what
+  export packs again (so files do not depend on anything kept in memory): meshcolors.sample_texels
+  finds them (custom property "samples_in": "level0"; checked here, see ATLAS_NOTE). Where it
+  does not hold them all (faces lowered to fit max_size) the samples are stored on their own in
+  "MC <object> samples" (RGBA, one sample per texel in storage order, packed, same precision).
+  The mip atlas of the viewport preview is not stored: it is made again from the samples when
+  the preview first draws the object (preview.atlas_image);
 - UV map "MeshColors" (level-0 UVs), corner attribute "mc_u_s" (a 3D vector (u_s, 0): a 2D
   corner attribute would be a UV map), face attributes "mc_u_d", "mc_r" and "mc_block_r" (4D
   coordinates, per-face resolution of the colors, and of the block: position in level l is
@@ -28,6 +30,7 @@ import tempfile
 import bpy
 import numpy as np
 
+from ..core import require
 from ..io import pipeline
 from ..io.exr import write_exr
 from .extract import UV_NAME
@@ -51,6 +54,10 @@ def linear_colorspace_name():
 # ATLAS_NOTE (issue 13, measured on bench/output_size.py's 4096^2 scan at density, 56.6M samples):
 # the packed atlas was 309 MB of the 777 MB .blend (level 0 229 MB, samples 237 MB), and only the
 # add-on's preview reads it; packing it again from the stored samples is what export does anyway.
+# The samples image was another 237 MB (97 of 326 MB at auto): the same numbers as level 0's
+# sample texels, which sample_texels finds again by one pack of index codes (store() checks that
+# they give back every sample bit for bit before it leaves the samples image out).
+SAMPLES_IN_LEVEL0 = True  # False: always store the samples image (tests compare both ways)
 
 
 def float_image(name, array, half=False, data=False):
@@ -165,16 +172,45 @@ def converted_material(src, node_name, image, obj_name, extra=()):
     return mat
 
 
-def store_maps(obj, result, ex, settings):
-    """Images "MC <object> <map>" and "MC <object> <map> samples" of the other maps (issue 11);
-    returns (per map the stored description, per slot [(node, image, normal node)])."""
+def level0_texels(result, settings):
+    """meshcolors.sample_texels of a conversion's layout, or None where the core has none or
+    SAMPLES_IN_LEVEL0 is off."""
+    mc = require()
+    if not SAMPLES_IN_LEVEL0 or not hasattr(mc, "sample_texels") or result.texture is None:
+        return None
+    return mc.sample_texels(result.texture.mesh, result.face_r, settings.texture)
+
+
+def holds_samples(level0, samples, texels):
+    """Whether the level-0 image (HxWx4, row 0 top) holds every sample, bit for bit, at texels."""
+    return (texels is not None and len(texels) == len(samples) and bool(np.all(texels >= 0))
+            and np.array_equal(level0.reshape(-1, 4)[texels], samples))
+
+
+def stored_samples(name, level0, samples, texels, half):
+    """(samples image name or "", where the samples are: "level0" or "image"): no samples image
+    when level 0 holds them all; an older one of that name is removed then."""
+    if holds_samples(level0, samples, texels):
+        old = bpy.data.images.get(name)  # an earlier conversion's
+        if old is not None:
+            bpy.data.images.remove(old)
+        return "", "level0"
+    smp = samples_image(name, samples, half=half)
+    smp.use_fake_user = True
+    return smp.name, "image"
+
+
+def store_maps(obj, result, ex, settings, texels):
+    """Images "MC <object> <map>" (and "MC <object> <map> samples" where level 0 does not hold
+    them) of the other maps (issue 11); returns (per map the stored description, per slot
+    [(node, image, normal node)])."""
     described, per_slot = [], [[] for _ in obj.material_slots]
     for m, info in zip(result.maps, ex.map_info):
         img = float_image("MC %s %s" % (obj.name, m.name), m.level0, half=settings.half_float, data=m.data)
-        smp = samples_image("MC %s %s samples" % (obj.name, m.name), m.samples, half=settings.half_float)
-        smp.use_fake_user = True
-        described.append({"name": m.name, "image": img.name, "samples": smp.name, "sample_count": int(len(m.samples)),
-                          "data": bool(m.data), "normal_map": m.normal_map})
+        smp, where = stored_samples("MC %s %s samples" % (obj.name, m.name), m.level0, m.samples, texels,
+                                    settings.half_float)
+        described.append({"name": m.name, "image": img.name, "samples": smp, "samples_in": where,
+                          "sample_count": int(len(m.samples)), "data": bool(m.data), "normal_map": m.normal_map})
         for k, node in enumerate(info["nodes"]):
             if node is not None and k < len(per_slot):
                 nm = info["normal_nodes"][k] if m.normal_map == "tangent" else None
@@ -194,8 +230,8 @@ def store(obj, ex, result, digest, settings):
         old = bpy.data.images.get(name) if name else None
         if old is not None:  # an earlier conversion's (packed by older versions): the preview makes it again
             bpy.data.images.remove(old)
-    samples = samples_image("MC %s samples" % obj.name, result.samples, half=half)
-    samples.use_fake_user = True
+    texels = level0_texels(result, settings)
+    samples, samples_in = stored_samples("MC %s samples" % obj.name, result.level0, result.samples, texels, half)
     store_uv(me, result.uv)
     us3 = np.zeros((len(result.u_s), 3), np.float32)
     us3[:, :2] = result.u_s
@@ -206,7 +242,7 @@ def store(obj, ex, result, digest, settings):
     converted = []
     prev_links = json.loads(prev.get("links", "[]")) if prev is not None else []
     links = prev_links or [slot.link for slot in obj.material_slots]
-    described, map_nodes = store_maps(obj, result, ex, settings)
+    described, map_nodes = store_maps(obj, result, ex, settings, texels)
     for k, slot in enumerate(obj.material_slots):
         src, node = ex.materials[k], ex.slot_nodes[k]
         if src is None or (node is None and not map_nodes[k]):
@@ -229,7 +265,8 @@ def store(obj, ex, result, digest, settings):
         "topology": pipeline.topology_hash(ex.mesh_data.face_sizes, ex.mesh_data.corner_vertices),
         "image": img.name,
         "atlas": atlas_name,  # the name preview.atlas_image gives it (not stored in the .blend)
-        "samples": samples.name,
+        "samples": samples,
+        "samples_in": samples_in,
         "sample_count": int(len(result.samples)),
         "half_float": bool(half),
         "texture_options": json.dumps(settings.texture.as_dict()),

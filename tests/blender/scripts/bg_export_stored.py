@@ -88,6 +88,18 @@ def main():
     RESULT["float32_level0_max_difference"] = float(np.abs(px - l0).max()) if px.shape == l0.shape else None
     RESULT["float32_export"] = export_to(obj, os.path.join(work, "float32"))
     RESULT["float32_atlas"] = atlas_check(obj)
+    RESULT["samples_in"] = obj[store.PROP].get("samples_in")
+    # the samples on their own (as before issue 13's level-0 reading) export the same bytes
+    store.SAMPLES_IN_LEVEL0 = False
+    try:
+        mesh_colors.convert_object(obj, resolution=3, measure_error=False, half_float=False, force=True)
+        RESULT["float32_samples_image"] = {"export": export_to(obj, os.path.join(work, "float32_image")),
+                                           "samples_in": obj[store.PROP].get("samples_in")}
+        mesh_colors.convert_object(obj, resolution=3, measure_error=False, force=True)
+        RESULT["half_samples_image"] = {"export": export_to(obj, os.path.join(work, "half_image")),
+                                        "samples_in": obj[store.PROP].get("samples_in"), "packed": packed(obj)}
+    finally:
+        store.SAMPLES_IN_LEVEL0 = True
     # an edited mesh is refused with a reason, not exported from stale data
     obj.data.vertices[0].co.x += 0.0  # geometry may move (deformation keeps the layout valid)
     bpy.ops.object.mode_set(mode='EDIT') if False else None
