@@ -1,6 +1,8 @@
-// 8-bit RGBA PNG (W3C PNG Specification, 2nd ed.) with zlib (RFC 1950/1951), deflated in
-// independent bands in parallel as pigz does (a sync flush ends each band on a byte boundary, so
-// the raw deflate streams concatenate; Adler-32 combined over the bands).
+// 8-bit RGBA PNG (W3C PNG Specification, 2nd ed.) with its own deflate encoder (RFC 1951):
+// per band of rows one dynamic-Huffman block of literals and runs (a length at distance 1, as
+// zlib's Z_RLE strategy finds), bands encoded independently in parallel and joined as pigz does
+// (each non-final band ends in an empty stored block, on a byte boundary, so the streams
+// concatenate; Adler-32 combined over the bands). zlib only gives the checksums.
 #include "png_encode.h"
 
 #if MESHCOLORS_HAVE_OIIO
@@ -37,6 +39,189 @@ void chunk(std::vector<unsigned char>& out, const char* type, const unsigned cha
   put_be32(out, uint32_t(crc));
 }
 
+// LSB-first bit writer (deflate's bit order) into a buffer sized by the caller (no bounds
+// checks in the loop: the caller reserves the worst case).
+struct BitWriter {
+  unsigned char* p;
+  uint64_t buf = 0;
+  int n = 0;
+  explicit BitWriter(unsigned char* out) : p(out) {}
+  void put(uint32_t bits, int len) {  // len <= 32
+    buf |= uint64_t(bits) << n;
+    n += len;
+    if (n >= 32) {
+      p[0] = uint8_t(buf), p[1] = uint8_t(buf >> 8), p[2] = uint8_t(buf >> 16), p[3] = uint8_t(buf >> 24);
+      p += 4;
+      buf >>= 32;
+      n -= 32;
+    }
+  }
+  void align() {  // pad to a byte boundary and flush
+    while (n > 0) {
+      *p++ = uint8_t(buf);
+      buf >>= 8;
+      n -= 8;
+    }
+    buf = 0;
+    n = 0;
+  }
+};
+
+// Huffman code lengths (<= max_len) for symbol frequencies: the optimal code (two-queue merge of
+// the sorted leaves), made shallower by halving the frequencies (keeping them >= 1) until it
+// fits. Symbols of frequency 0 get length 0; at least two symbols get a length (a deflate tree
+// with one code is incomplete).
+std::vector<uint8_t> code_lengths(std::vector<uint64_t> freq, int max_len) {
+  const size_t n = freq.size();
+  int used = 0;
+  for (size_t k = 0; k < n && used < 2; ++k) used += freq[k] > 0;
+  for (size_t k = 0; used < 2 && k < n; ++k)
+    if (freq[k] == 0) freq[k] = 1, ++used;
+  std::vector<uint8_t> len(n, 0);
+  for (;;) {
+    std::vector<uint32_t> leaves;
+    for (size_t k = 0; k < n; ++k)
+      if (freq[k]) leaves.push_back(uint32_t(k));
+    std::stable_sort(leaves.begin(), leaves.end(), [&](uint32_t a, uint32_t b) { return freq[a] < freq[b]; });
+    const size_t m = leaves.size();
+    // nodes 0..m-1 leaves (sorted), m.. internal; parent links, depth from the root down
+    std::vector<uint64_t> w(2 * m);
+    std::vector<uint32_t> parent(2 * m, 0);
+    for (size_t k = 0; k < m; ++k) w[k] = freq[leaves[k]];
+    size_t li = 0, ii = m, next = m;
+    auto take = [&]() { return (li < m && (ii >= next || w[li] <= w[ii])) ? li++ : ii++; };
+    while (next < 2 * m - 1) {
+      const size_t a = take(), b = take();
+      w[next] = w[a] + w[b];
+      parent[a] = parent[b] = uint32_t(next);
+      ++next;
+    }
+    std::vector<int> depth(2 * m, 0);
+    int deepest = 0;
+    for (size_t k = 2 * m - 2; k-- > 0;) {
+      depth[k] = depth[parent[k]] + 1;
+      if (k < m) deepest = std::max(deepest, depth[k]);
+    }
+    if (deepest <= max_len) {
+      for (size_t k = 0; k < m; ++k) len[leaves[k]] = uint8_t(depth[k]);
+      return len;
+    }
+    for (auto& f : freq)
+      if (f) f = (f >> 1) | 1;
+  }
+}
+
+// Canonical codes (RFC 1951 3.2.2), bit-reversed for the LSB-first writer.
+std::vector<uint32_t> canonical_codes(const std::vector<uint8_t>& len) {
+  int bl_count[16] = {0}, next_code[16] = {0};
+  for (uint8_t l : len) bl_count[l]++;
+  bl_count[0] = 0;
+  for (int bits = 1, code = 0; bits < 16; ++bits) {
+    code = (code + bl_count[bits - 1]) << 1;
+    next_code[bits] = code;
+  }
+  std::vector<uint32_t> codes(len.size(), 0);
+  for (size_t k = 0; k < len.size(); ++k) {
+    if (!len[k]) continue;
+    uint32_t c = uint32_t(next_code[len[k]]++), r = 0;
+    for (int b = 0; b < len[k]; ++b) r |= ((c >> b) & 1u) << (len[k] - 1 - b);
+    codes[k] = r;
+  }
+  return codes;
+}
+
+// Deflate's length codes 257..285: base length and extra bits.
+constexpr uint16_t kLenBase[29] = {3, 4, 5, 6, 7, 8, 9, 10, 11, 13, 15, 17, 19, 23, 27, 31,
+                                   35, 43, 51, 59, 67, 83, 99, 115, 131, 163, 195, 227, 258};
+constexpr uint8_t kLenExtra[29] = {0, 0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 2, 2, 2, 2,
+                                   3, 3, 3, 3, 4, 4, 4, 4, 5, 5, 5, 5, 0};
+
+// A run shorter than this stays literals: on noise a short match costs more bits than it saves.
+constexpr size_t kMinRun = 8;
+
+// Walks the tokens of raw: literals, and for a byte repeated at least kMinRun times after its
+// first copy, matches of length <= 258 at distance 1. lit(byte) and run(length) are called in order.
+template <class Lit, class Run>
+void tokens(const unsigned char* raw, size_t n, Lit lit, Run run) {
+  size_t i = 0;
+  while (i < n) {
+    lit(raw[i]);
+    size_t j = i + 1;
+    while (j < n && raw[j] == raw[i]) ++j;
+    size_t rep = j - i - 1;
+    if (rep >= kMinRun) {
+      while (rep >= 3) {
+        const size_t l = std::min<size_t>(rep, 258);
+        run(l);
+        rep -= l;
+      }
+      for (; rep; --rep) lit(raw[i]);
+      i = j;
+    } else {
+      for (size_t k = i + 1; k < j; ++k) lit(raw[k]);
+      i = j;
+    }
+  }
+}
+
+int length_code(size_t l) {  // index into kLenBase of a length 3..258
+  int c = 28;
+  while (kLenBase[c] > l) --c;
+  return c;
+}
+
+// One band's raw bytes as a dynamic-Huffman deflate block (RFC 1951 3.2.7), BFINAL as `last`;
+// a non-final block is followed by an empty stored block (byte aligned, like Z_SYNC_FLUSH).
+void deflate_band(const unsigned char* raw, size_t n, bool last, std::vector<unsigned char>& out) {
+  std::vector<uint64_t> lf(286, 0);
+  tokens(raw, n, [&](unsigned char b) { lf[b]++; }, [&](size_t l) { lf[257 + length_code(l)]++; });
+  lf[256] = 1;
+  const std::vector<uint8_t> ll = code_lengths(lf, 15);
+  const std::vector<uint32_t> lc = canonical_codes(ll);
+  size_t hlit = 286;
+  while (hlit > 257 && ll[hlit - 1] == 0) --hlit;
+  const std::vector<uint8_t> dl = {1, 1};  // distance codes 0 (distance 1) and 1: a complete code
+  // the code lengths, literal/length then distance, as code-length symbols 0..15 (no repeats)
+  std::vector<uint8_t> seq(ll.begin(), ll.begin() + hlit);
+  seq.insert(seq.end(), dl.begin(), dl.end());
+  std::vector<uint64_t> cf(19, 0);
+  for (uint8_t v : seq) cf[v]++;
+  const std::vector<uint8_t> cl = code_lengths(cf, 7);
+  const std::vector<uint32_t> cc = canonical_codes(cl);
+  static const uint8_t order[19] = {16, 17, 18, 0, 8, 7, 9, 6, 10, 5, 11, 4, 12, 3, 13, 2, 14, 1, 15};
+  int hclen = 19;
+  while (hclen > 4 && cl[order[hclen - 1]] == 0) --hclen;
+  const size_t start = out.size();
+  out.resize(start + n * 2 + 4096);  // literals <= 15 bits each, plus the header and the flush
+  BitWriter w(out.data() + start);
+  w.put(last ? 1 : 0, 1);
+  w.put(2, 2);  // dynamic Huffman
+  w.put(uint32_t(hlit - 257), 5);
+  w.put(uint32_t(dl.size() - 1), 5);
+  w.put(uint32_t(hclen - 4), 4);
+  for (int k = 0; k < hclen; ++k) w.put(cl[order[k]], 3);
+  for (uint8_t v : seq) w.put(cc[v], cl[v]);
+  const uint32_t dist0 = canonical_codes(dl)[0];
+  tokens(raw, n, [&](unsigned char b) { w.put(lc[b], ll[b]); },
+         [&](size_t l) {
+           const int c = length_code(l);
+           w.put(lc[257 + c], ll[257 + c]);
+           if (kLenExtra[c]) w.put(uint32_t(l - kLenBase[c]), kLenExtra[c]);
+           w.put(dist0, dl[0]);  // distance 1: code 0, no extra bits
+         });
+  w.put(lc[256], ll[256]);
+  if (!last) {
+    w.put(0, 3);  // an empty stored block: BFINAL 0, BTYPE 00, then LEN 0, NLEN 0xFFFF
+    w.align();
+    const unsigned char st[4] = {0, 0, 0xff, 0xff};
+    std::memcpy(w.p, st, 4);
+    w.p += 4;
+  } else {
+    w.align();
+  }
+  out.resize(size_t(w.p - out.data()));
+}
+
 }  // namespace
 
 std::vector<unsigned char> encode_png_rgba8(const uint8_t* rgba, int W, int H, int threads) {
@@ -63,21 +248,7 @@ std::vector<unsigned char> encode_png_rgba8(const uint8_t* rgba, int W, int H, i
           for (size_t x = 0; x < stride; ++x) d[1 + x] = uint8_t(s[x] - p[x]);
         }
       }
-      z_stream zs;
-      std::memset(&zs, 0, sizeof zs);
-      if (deflateInit2(&zs, 1, Z_DEFLATED, -15, 8, Z_RLE) != Z_OK) throw IOError("cannot encode a PNG: zlib deflateInit2 failed");
-      std::vector<unsigned char>& out = z[b];
-      out.resize(deflateBound(&zs, uLong(raw.size())) + 16);
-      zs.next_in = raw.data();
-      zs.avail_in = uInt(raw.size());
-      zs.next_out = out.data();
-      zs.avail_out = uInt(out.size());
-      const int flush = b + 1 == bands ? Z_FINISH : Z_SYNC_FLUSH;
-      const int rc = deflate(&zs, flush);
-      const bool ok = flush == Z_FINISH ? rc == Z_STREAM_END : rc == Z_OK && zs.avail_in == 0;
-      out.resize(zs.total_out);
-      deflateEnd(&zs);
-      if (!ok) throw IOError("cannot encode a PNG: zlib deflate failed");
+      deflate_band(raw.data(), raw.size(), b + 1 == bands, z[b]);
       adler[b] = adler32(adler32(0L, Z_NULL, 0), raw.data(), uInt(raw.size()));
       length[b] = uLong(raw.size());
     }

@@ -1,5 +1,5 @@
-// Internal: 8-bit RGBA PNG encoding with zlib, in parallel over fixed bands of rows (the build
-// with OpenImageIO, where zlib is there already).
+// Internal: 8-bit RGBA PNG encoding with an own deflate (zlib gives the checksums), in parallel over
+// fixed bands of rows (the build with OpenImageIO, where zlib is there already).
 #pragma once
 
 #include <cstdint>
@@ -8,13 +8,17 @@
 namespace meshcolors {
 
 // The bytes of a PNG (RGBA, 8 bits, straight alpha, an sRGB chunk) of width x height texels,
-// row 0 at the top. Every row has filter Up; the rows are deflated (zlib, level 1, Z_RLE) in
-// bands of a fixed size that depends on the width only, each band on its own (no shared
-// history), concatenated with sync flushes: the bytes do not depend on `threads` (0: all cores).
-// Throws IOError when zlib fails. Why these choices, measured on the generated 4096^2 scan of
-// bench/output_size.py (loaded 2-core machine): its level 0 (6063 x 9546) is 131.3 MB against
-// 133.2 MB from libpng's defaults (adaptive filters, level 6), and on a band of it one thread
-// deflates Up + Z_RLE at 29 MB/s, level 6 at 3-6 MB/s, level 1 at 8-12 MB/s.
+// row 0 at the top. Every row has filter Up; the rows are deflated in bands of a fixed size that
+// depends on the width only, each band on its own (no shared history) as one dynamic-Huffman
+// block of literals and runs of >= 8 equal bytes (matches at distance 1, the runs zlib's Z_RLE
+// finds, so the empty texels between blocks cost next to nothing), joined with sync flushes: the
+// bytes do not depend on `threads` (0: all cores). Why: on the generated 4096^2 scan of
+// bench/output_size.py at density, level 0 (6063 x 9546) was 131.3 MB with zlib level 1 Z_RLE
+// against 133.2 MB from libpng's defaults; on noise a match search finds nothing, so zlib's cost
+// (119 MB/s per thread for Z_RLE on a band of the scan at auto) was the per-byte bookkeeping.
+// Measured on a noisy blub atlas (3439 x 5058, 69.6 MB raw), CPU seconds of the PNG write less
+// the 8-bit conversion, both threads: 0.80 s with zlib, 0.47 s now (of which the deflate is a
+// small part: copies, page faults, the checksums), 40.89 -> 40.74 MB.
 std::vector<unsigned char> encode_png_rgba8(const uint8_t* rgba, int width, int height, int threads);
 
 }  // namespace meshcolors

@@ -448,3 +448,28 @@ def test_sample_texels_find_every_sample_in_level0():
         lowered = mc.pack(mesh, random_colors(mesh, r, seed=3), max_size=512, adjust_8bit=False)
     texels = mc.sample_texels(mesh, r, mc.TextureOptions(max_size=512))
     assert np.any(texels < 0) and int(lowered.r.max()) < 6
+
+
+def test_png_runs_and_tiny_images_read_back_exactly(tmp_path):
+    """The PNG encoder's own deflate (Huffman-coded literals and runs at distance 1, issue 13):
+    flat colour (runs longer than deflate's 258, a band of one byte value) and the smallest
+    images decode to their 8-bit texels exactly (OpenImageIO's libpng reads them)."""
+    import OpenImageIO as oiio
+
+    def back(path):
+        inp = oiio.ImageInput.open(path)
+        try:
+            return inp.read_image(oiio.UINT8)
+        finally:
+            inp.close()
+
+    mesh = grid(32, "mixed")
+    r = np.full(mesh.face_count, 5)
+    flat = np.tile(np.float32([0.25, 0.5, 0.75, 1.0]), (mc.sample_count(mesh, r), 1))
+    cases = [mc.pack(mesh, mc.colors_from_array(mesh, r, flat)), mc.pack(separate_triangles(1), random_colors(separate_triangles(1), 0)),
+             mc.pack(separate_triangles(3), random_colors(separate_triangles(3), 1, seed=4))]
+    for k, mct in enumerate(cases):
+        for container in ("base", "atlas"):
+            path = mct.write(tmp_path / ("%d_%s.png" % (k, container)), container=container)[0]
+            np.testing.assert_array_equal(back(path), mct.u8(container))
+    assert os.path.getsize(tmp_path / "0_base.png") < cases[0].u8("base").nbytes / 50  # runs are coded as runs
