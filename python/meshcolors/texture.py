@@ -114,22 +114,26 @@ def _fmix32(h: np.ndarray) -> np.ndarray:
     return h
 
 
+_CHUNK = 1 << 20  # elements per numpy step: temporaries small enough for malloc to reuse (no page faults)
+
+
 def _index_codes(n: int) -> np.ndarray:
     """(n, 4) float32 code of every sample index i: i mod 4096, i / 4096 and two 23-bit hashes
     (integers, exact in float32). A hash that is nearly linear in i (a multiplicative one) would
     let an extra texel c1 + c2 - c0 carry the code of index i1 + i2 - i0 (seen on spot): these are
     MurmurHash3's finalizer, of i and of i + 2^31 (mod 2^32)."""
-    i = np.arange(n, dtype=np.uint64 if n > 1 << 32 else np.uint32)
     enc = np.empty((n, 4), np.float32)
-    enc[:, 0] = i & 4095
-    enc[:, 1] = i >> 12
     mask = np.uint32((1 << 23) - 1)
-    h = _fmix32(i.astype(np.uint32))
-    enc[:, 2] = h & mask
-    i = i.astype(np.uint32)
-    i += np.uint32(1 << 31)
-    h = _fmix32(i)
-    enc[:, 3] = h & mask
+    for s0 in range(0, n, _CHUNK):
+        i = np.arange(s0, min(n, s0 + _CHUNK), dtype=np.uint64 if n > 1 << 32 else np.uint32)
+        e = enc[s0:s0 + len(i)]
+        e[:, 0] = i & 4095
+        e[:, 1] = i >> 12
+        h = _fmix32(i.astype(np.uint32))
+        e[:, 2] = h & mask
+        h = i.astype(np.uint32)
+        h += np.uint32(1 << 31)
+        e[:, 3] = _fmix32(h) & mask
     return enc
 
 
@@ -153,18 +157,21 @@ def sample_texels(mesh, face_r, options: Optional[TextureOptions] = None) -> np.
         warnings.simplefilter("ignore", RuntimeWarning)  # lowered faces: their samples get -1
         lvl = pack(mesh, colors_from_array(mesh, r, enc), o).level(0)
     px = lvl.reshape(-1, 4)
-    # the sample a texel names by its first two channels (truncated: nonsense for other texels),
-    # kept where its hash channels, then all four, are that sample's code (as 64-bit words)
-    it = np.int64 if n > (1 << 31) - 1 else np.int32
-    idx = px[:, 1].astype(it)
-    idx <<= 12
-    idx += px[:, 0].astype(it)
-    np.clip(idx, 0, n - 1, out=idx)
     p64, e64 = px.view(np.uint64), enc.view(np.uint64)
-    hit = np.flatnonzero(e64[idx, 1] == p64[:, 1])
-    hit = hit[e64[idx[hit], 0] == p64[hit, 0]]
+    it = np.int64 if n > (1 << 31) - 1 else np.int32
     out = np.full(n, -1, np.int64)
-    out[idx[hit][::-1]] = hit[::-1]  # the first texel (row-major) of each sample
+    starts = list(range(0, len(px), _CHUNK))
+    for t0 in reversed(starts):  # last chunk first: the first texel (row-major) of a sample wins
+        q = px[t0:t0 + _CHUNK]
+        # the sample a texel names by its first two channels (truncated: nonsense for other
+        # texels), kept where its hash channels, then all four, are that sample's code
+        idx = q[:, 1].astype(it)
+        idx <<= 12
+        idx += q[:, 0].astype(it)
+        np.clip(idx, 0, n - 1, out=idx)
+        hit = np.flatnonzero(e64[idx, 1] == p64[t0:t0 + _CHUNK, 1])
+        hit = hit[e64[idx[hit], 0] == p64[t0 + hit, 0]]
+        out[idx[hit][::-1]] = (t0 + hit)[::-1]
     return out
 
 

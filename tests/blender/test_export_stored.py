@@ -65,3 +65,6 @@ def test_samples_read_from_level0_export_the_same_bytes(exported):
     assert img32["export"] == exported["float32_export"]
     assert img16["export"] == exported["after_conversion"]
     assert exported["packed_half"] < 0.8 * img16["packed"], (exported["packed_half"], img16["packed"])
+    lo, hi = exported["auto_levels"]
+    assert lo < hi and exported["auto_level0"]["samples_in"] == "level0", exported["auto_levels"]
+    assert exported["auto_level0"]["export"] == exported["auto_samples_image"]  # mixed levels too

@@ -16,7 +16,6 @@ atlas): base.png and atlas.png (8-bit sRGB), chain.exr (half, real mip levels) a
 files). The other maps of the material (issue 11) go into <folder>/<object> <map>/, the same
 files in the same layout.
 """
-import hashlib
 import json
 import os
 import time
@@ -82,20 +81,12 @@ def stored_texture(obj, for_files=True, map_name=None):
     return pipeline.repack(md, face_r, samples, options.replace(adjust_8bit=True) if for_files else options)
 
 
-_texels = {}  # the last level0_texels(): the base color's and every map's samples share them
-
-
 def level0_texels(md, face_r, options, info):
-    """meshcolors.sample_texels of the stored layout (per conversion, levels and options: made
-    once for the base color and every other map of one export)."""
+    """meshcolors.sample_texels of the stored layout (store.texels_of: made once per conversion,
+    levels and options, for the base color and every other map)."""
     mc = require()
-    key = (info.get("hash"), info.get("topology"), hashlib.blake2b(face_r.tobytes(), digest_size=16).hexdigest(),
-           repr(options))
-    if _texels.get("key") != key:
-        _texels.clear()
-        _texels["texels"] = mc.sample_texels(pipeline.core_mesh(mc, md, allow_degenerate=True), face_r, options)
-        _texels["key"] = key
-    return _texels["texels"]
+    key = store.texels_key(info.get("hash"), info.get("topology"), face_r, options)
+    return store.texels_of(pipeline.core_mesh(mc, md, allow_degenerate=True), face_r, options, key)
 
 
 def pixels_at(img, texels):

@@ -52,8 +52,8 @@ class MeshColorsSettings(bpy.types.PropertyGroup):
     measure_error: BoolProperty(name="Measure error", default=True,
                                 description="Compute the texture-space error (RMSE/PSNR) after sampling")
     half_float: BoolProperty(name="Half float", default=True,
-                             description="Store the images in the .blend as half float (level 0, atlas, "
-                             "samples: half the bytes, render within 1e-3 of 32-bit); off: 32-bit float")
+                             description="Store the images in the .blend as half float (level 0, and the "
+                             "samples where stored apart: half the bytes, render within 1e-3 of 32-bit); off: 32-bit float")
     triangulate_ngons: BoolProperty(name="Triangulate n-gons", default=True,
                                     description="Triangulate faces with more than 4 sides in the converted "
                                     "object's mesh (quads stay quads; same undo step); off: skip such objects")

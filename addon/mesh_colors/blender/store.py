@@ -23,6 +23,7 @@ What a converted object gets:
   material) are not touched; ``restore`` switches back.
 - custom property "mesh_colors": hash, original material names, image names, figures.
 """
+import hashlib
 import json
 import os
 import tempfile
@@ -172,13 +173,42 @@ def converted_material(src, node_name, image, obj_name, extra=()):
     return mat
 
 
-def level0_texels(result, settings):
-    """meshcolors.sample_texels of a conversion's layout, or None where the core has none or
+_texels = {}  # the last texels_of(): its key and texels
+
+
+def texels_key(digest, topology, face_r, options):
+    """What sample_texels' answer depends on, as stored: the conversion, the faces, the levels
+    and the texture options (the corner UVs and positions do not change the layout)."""
+    return (digest, topology, hashlib.blake2b(np.ascontiguousarray(face_r, np.int32).tobytes(), digest_size=16).hexdigest(),
+            repr(options))
+
+
+def texels_of(core_mesh, face_r, options, key):
+    """meshcolors.sample_texels(core_mesh, face_r, options), remembered for one key: the
+    conversion computes them to check level 0, and an export in the same session (of the base
+    color and every other map) reuses them; a new session computes them again, the same (export
+    depends only on what is stored: tested byte for byte after reopening)."""
+    if _texels.get("key") != key:
+        _texels.clear()
+        t = require().sample_texels(core_mesh, face_r, options)
+        _texels["texels"] = t.astype(np.int32) if len(t) and t.max() < 2 ** 31 else t  # half the memory
+        _texels["key"] = key
+    return _texels["texels"]
+
+
+def level0_texels(result, settings, digest, topology):
+    """sample_texels of a conversion's layout, or None where the core has none or
     SAMPLES_IN_LEVEL0 is off."""
     mc = require()
     if not SAMPLES_IN_LEVEL0 or not hasattr(mc, "sample_texels") or result.texture is None:
         return None
-    return mc.sample_texels(result.texture.mesh, result.face_r, settings.texture)
+    options = stored_texture_options(settings)
+    return texels_of(result.texture.mesh, result.face_r, options, texels_key(digest, topology, result.face_r, options))
+
+
+def stored_texture_options(settings):
+    """The TextureOptions as export reads them back from the custom property."""
+    return require().TextureOptions(**json.loads(json.dumps(settings.texture.as_dict())))
 
 
 def holds_samples(level0, samples, texels):
@@ -230,7 +260,8 @@ def store(obj, ex, result, digest, settings):
         old = bpy.data.images.get(name) if name else None
         if old is not None:  # an earlier conversion's (packed by older versions): the preview makes it again
             bpy.data.images.remove(old)
-    texels = level0_texels(result, settings)
+    topology = pipeline.topology_hash(ex.mesh_data.face_sizes, ex.mesh_data.corner_vertices)
+    texels = level0_texels(result, settings, digest, topology)
     samples, samples_in = stored_samples("MC %s samples" % obj.name, result.level0, result.samples, texels, half)
     store_uv(me, result.uv)
     us3 = np.zeros((len(result.u_s), 3), np.float32)
@@ -262,7 +293,7 @@ def store(obj, ex, result, digest, settings):
         "originals": [m.name if m is not None else "" for m in ex.materials],
         "converted": json.dumps(converted),
         "links": json.dumps(links),
-        "topology": pipeline.topology_hash(ex.mesh_data.face_sizes, ex.mesh_data.corner_vertices),
+        "topology": topology,
         "image": img.name,
         "atlas": atlas_name,  # the name preview.atlas_image gives it (not stored in the .blend)
         "samples": samples,

@@ -56,7 +56,7 @@ class Settings:
     sample: object               # meshcolors.SampleOptions
     texture: object              # meshcolors.TextureOptions
     measure_error: bool = True   # texture-space error after sampling (figures)
-    # The images in the .blend (level 0, atlas, samples) as half instead of 32-bit float (half
+    # The images in the .blend (level 0; samples where stored apart) as half instead of 32-bit float (half
     # the raw bytes); the render's seam stays <= 1e-3 (measured, blender/store.py HALF_NOTE).
     half_float: bool = True
     # Blender-side preparation of the converted object (blender/convert.py, one undo step):

@@ -98,8 +98,15 @@ def main():
         mesh_colors.convert_object(obj, resolution=3, measure_error=False, force=True)
         RESULT["half_samples_image"] = {"export": export_to(obj, os.path.join(work, "half_image")),
                                         "samples_in": obj[store.PROP].get("samples_in"), "packed": packed(obj)}
+        # mixed levels (coarser shared edges, interpolated boundary texels): the auto policy
+        mesh_colors.convert_object(obj, resolution="auto", measure_error=False, force=True)
+        RESULT["auto_samples_image"] = export_to(obj, os.path.join(work, "auto_image"))
     finally:
         store.SAMPLES_IN_LEVEL0 = True
+    f = mesh_colors.convert_object(obj, resolution="auto", measure_error=False, force=True)
+    RESULT["auto_levels"] = [f.get("r_min"), f.get("r_max")]
+    RESULT["auto_level0"] = {"export": export_to(obj, os.path.join(work, "auto_level0")),
+                             "samples_in": obj[store.PROP].get("samples_in")}
     # an edited mesh is refused with a reason, not exported from stale data
     obj.data.vertices[0].co.x += 0.0  # geometry may move (deformation keeps the layout valid)
     bpy.ops.object.mode_set(mode='EDIT') if False else None
