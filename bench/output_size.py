@@ -237,6 +237,9 @@ def main(argv=None):
     ap.add_argument("--resolution", default="default,auto",
                     help="policies to run, comma-separated (default: the CLI's default, then auto)")
     a = ap.parse_args(argv)
+    if "--resolution" in extra:  # the older form, -- --resolution X: that policy alone
+        k = extra.index("--resolution")
+        a.resolution, extra = ",".join(extra[k + 1:k + 2]), extra[:k] + extra[k + 2:]
     work = Path(a.out) if a.out else Path(tempfile.mkdtemp(prefix="mc_output_size_"))
     work.mkdir(parents=True, exist_ok=True)
     try:

@@ -99,8 +99,16 @@ def pixels_at(img, texels):
         raise ValueError("image %r has %d channels, not RGBA" % (img.name, c))
     buf = np.empty(w * h * 4, np.float32)
     img.pixels.foreach_get(buf)
-    y, x = np.divmod(texels, w)
-    return buf.reshape(-1, 4)[(h - 1 - y) * w + x]
+    px = buf.reshape(-1, 4)
+    out = np.empty((len(texels), 4), np.float32)
+    step = store.CHUNK
+    for k in range(0, len(texels), step):  # in chunks: small temporaries (page faults were most of it)
+        y, x = np.divmod(texels[k:k + step], w)
+        y -= h - 1
+        y *= -w
+        y += x
+        out[k:k + step] = px[y]
+    return out
 
 
 # What export can write, and what it writes unless asked: every container on a 4096^2 scan was

@@ -211,10 +211,15 @@ def stored_texture_options(settings):
     return require().TextureOptions(**json.loads(json.dumps(settings.texture.as_dict())))
 
 
+CHUNK = 1 << 20  # elements per numpy step over samples: temporaries malloc reuses (no page faults)
+
+
 def holds_samples(level0, samples, texels):
     """Whether the level-0 image (HxWx4, row 0 top) holds every sample, bit for bit, at texels."""
-    return (texels is not None and len(texels) == len(samples) and bool(np.all(texels >= 0))
-            and np.array_equal(level0.reshape(-1, 4)[texels], samples))
+    if texels is None or len(texels) != len(samples) or not bool(np.all(texels >= 0)):
+        return False
+    px = level0.reshape(-1, 4)
+    return all(np.array_equal(px[texels[k:k + CHUNK]], samples[k:k + CHUNK]) for k in range(0, len(samples), CHUNK))
 
 
 def stored_samples(name, level0, samples, texels, half):
