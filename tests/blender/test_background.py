@@ -66,11 +66,13 @@ def test_stores_result_on_object(model, request):
     assert node["interpolation"] == "Linear" and node["uv_map"] == "MeshColors"
     assert node["packed"] and node["is_float"] and node["colorspace"] in ("Linear", "Linear Rec.709")
     # the texels Blender holds are the core's level 0 (no 8-bit rounding): rounded to half float by
-    # default (issue 13), against level 0 packed again from the stored half samples (extra texels
-    # c1 + c2 - c0 of rounded samples: one half ulp below 2); exactly with 32-bit float
+    # default (issue 13), against level 0 packed again from the stored half samples. An extra
+    # texel c1 + c2 - c0 (in [-1, 2) for samples in [0, 1]) is rounded once to half (half an ulp
+    # below 2: 2^-11) where the repack adds three samples each rounded to half (2^-12 each below
+    # 1): measured 1.007e-3 on spot under auto's levels; exactly 0 with 32-bit float
     assert res["stored_half"]
     if res["texel_roundtrip_max"] is not None:
-        assert res["texel_roundtrip_max"] <= 2.0 ** -10
+        assert res["texel_roundtrip_max"] <= 2.0 ** -11 + 3 * 2.0 ** -12
     assert res["slot_material"] != res["mesh_material"] == "source"
 
 
