@@ -68,12 +68,21 @@ class Blossom {
     used_.assign(n, 0);
     in_blossom_.assign(n, 0);
     on_path_.assign(n, 0);
+    dead_.assign(n, 0);
   }
 
   // Returns true when it augmented; `visits` counts edge visits against the budget.
   bool augment(uint32_t root, uint64_t& visits, uint64_t budget, bool* out_of_budget) {
     const int32_t end = search(root, visits, budget, out_of_budget);
-    for (uint32_t v : touched_) parent_[v] = -1, base_[v] = int32_t(v), used_[v] = 0;
+    // A search that ran out of edges grew a Hungarian tree: no augmenting path of this or any
+    // later matching passes through it (Edmonds 1965), so its vertices leave the graph. Without
+    // this, every free vertex of a large region with no augmenting path re-explored the whole
+    // region: 8781 failed searches touched 49M vertices on a 320k-face grid at auto levels.
+    const bool hungarian = end < 0 && !*out_of_budget;
+    for (uint32_t v : touched_) {
+      parent_[v] = -1, base_[v] = int32_t(v), used_[v] = 0;
+      if (hungarian) dead_[v] = 1;
+    }
     touched_.clear();
     if (end < 0) return false;
     return true;
@@ -130,7 +139,7 @@ class Blossom {
           return -1;
         }
         const uint32_t to = adj_[e];
-        if (base_[v] == base_[to] || mate_[v] == int32_t(to)) continue;
+        if (dead_[to] || base_[v] == base_[to] || mate_[v] == int32_t(to)) continue;
         if (to == root || (mate_[to] >= 0 && parent_[mate_[to]] >= 0)) {
           const int32_t cur = lca(int32_t(v), int32_t(to));
           const size_t known = touched_.size();
@@ -178,7 +187,7 @@ class Blossom {
   const std::vector<uint32_t>& adj_;
   std::vector<int32_t>& mate_;
   std::vector<int32_t> parent_, base_;
-  std::vector<uint8_t> used_, in_blossom_, on_path_;
+  std::vector<uint8_t> used_, in_blossom_, on_path_, dead_;
   std::vector<uint32_t> touched_, queue_, path_;
 };
 

@@ -252,6 +252,26 @@ TEST(TextureMatching, NeedsBlossom) {
   EXPECT_EQ(std::count(mate.begin(), mate.end(), -1), 0);
 }
 
+TEST(TextureMatching, FailedSearchesDoNotReexplore) {
+  // K_{128,64}: greedy matches all 64 right vertices; each of the 64 free left vertices then has
+  // no augmenting path, and each search grows the same tree (64 odd + 64 even vertices, 4160
+  // edge visits). Searching it again for every free vertex (about 266k visits) overran a budget
+  // of 4 (E + V); a failed search's tree leaves the graph, so the whole pass is about 8k.
+  const uint32_t L = 128, R = 64, n = L + R;
+  std::vector<uint32_t> first = {0}, adj;
+  for (uint32_t v = 0; v < n; ++v) {
+    if (v < L)
+      for (uint32_t w = L; w < n; ++w) adj.push_back(w);
+    else
+      for (uint32_t w = 0; w < L; ++w) adj.push_back(w);
+    first.push_back(uint32_t(adj.size()));
+  }
+  std::vector<int32_t> mate;
+  EXPECT_TRUE(maximum_matching(first, adj, mate, 4 * (uint64_t(adj.size()) + n)));
+  EXPECT_EQ(std::count(mate.begin(), mate.end(), -1), int(L - R));
+  for (uint32_t w = L; w < n; ++w) EXPECT_GE(mate[w], 0);
+}
+
 // ---------------------------------------------------------------------------------------------
 // Layout, fill and sampler on generated meshes
 
