@@ -69,6 +69,10 @@ class Blossom {
     in_blossom_.assign(n, 0);
     on_path_.assign(n, 0);
     dead_.assign(n, 0);
+    next_.assign(n, -1);
+    tail_.resize(n);
+    for (size_t v = 0; v < n; ++v) tail_[v] = int32_t(v);
+    order_.assign(n, 0);
   }
 
   // Returns true when it augmented; `visits` counts edge visits against the budget.
@@ -81,6 +85,7 @@ class Blossom {
     const bool hungarian = end < 0 && !*out_of_budget;
     for (uint32_t v : touched_) {
       parent_[v] = -1, base_[v] = int32_t(v), used_[v] = 0;
+      next_[v] = -1, tail_[v] = int32_t(v);
       if (hungarian) dead_[v] = 1;
     }
     touched_.clear();
@@ -90,7 +95,14 @@ class Blossom {
 
  private:
   void touch(uint32_t v) {
-    if (!used_[v] && parent_[v] < 0 && base_[v] == int32_t(v)) touched_.push_back(v);
+    if (!used_[v] && parent_[v] < 0 && base_[v] == int32_t(v)) {
+      order_[v] = uint32_t(touched_.size());
+      touched_.push_back(v);
+    }
+  }
+
+  void flag(int32_t b) {
+    if (!in_blossom_[b]) in_blossom_[b] = 1, flagged_.push_back(uint32_t(b));
   }
 
   int32_t lca(int32_t a, int32_t b) {
@@ -117,7 +129,8 @@ class Blossom {
 
   void mark_path(int32_t v, int32_t b, int32_t child) {
     while (base_[v] != b) {
-      in_blossom_[base_[v]] = in_blossom_[base_[mate_[v]]] = 1;
+      flag(base_[v]);
+      flag(base_[mate_[v]]);
       touch(uint32_t(v));
       parent_[v] = child;
       child = mate_[v];
@@ -142,21 +155,26 @@ class Blossom {
         if (dead_[to] || base_[v] == base_[to] || mate_[v] == int32_t(to)) continue;
         if (to == root || (mate_[to] >= 0 && parent_[mate_[to]] >= 0)) {
           const int32_t cur = lca(int32_t(v), int32_t(to));
-          const size_t known = touched_.size();
-          for (size_t k = 0; k < known; ++k) in_blossom_[touched_[k]] = 0;
+          flagged_.clear();
           mark_path(int32_t(v), cur, int32_t(to));
           mark_path(int32_t(to), cur, int32_t(v));
-          // Only vertices of the current tree can lie in the blossom.
-          for (size_t k = 0; k < touched_.size(); ++k) {
-            const uint32_t i = touched_[k];
-            if (in_blossom_[base_[i]]) {
+          // The flagged blossoms' members (each base keeps a list of its own) join cur's: a
+          // scan of the whole tree per blossom was quadratic in the tree (spot at auto: 566k
+          // vertex visits for 701 blossoms in trees of 8k vertices in all). The newly even ones
+          // are queued in tree order, as that scan did, so the matching is unchanged.
+          fresh_.clear();
+          for (uint32_t b : flagged_) {
+            in_blossom_[b] = 0;
+            if (int32_t(b) == cur) continue;
+            for (int32_t i = int32_t(b); i >= 0; i = next_[i]) {
               base_[i] = cur;
-              if (!used_[i]) {
-                used_[i] = 1;
-                queue.push_back(i);
-              }
+              if (!used_[i]) used_[i] = 1, fresh_.push_back(uint32_t(i));
             }
+            next_[tail_[cur]] = int32_t(b);
+            tail_[cur] = tail_[b];
           }
+          std::sort(fresh_.begin(), fresh_.end(), [&](uint32_t a, uint32_t b) { return order_[a] < order_[b]; });
+          queue.insert(queue.end(), fresh_.begin(), fresh_.end());
         } else if (parent_[to] < 0) {
           touch(to);
           parent_[to] = int32_t(v);
@@ -169,7 +187,6 @@ class Blossom {
               mate_[px] = x;
               x = next;
             }
-            for (size_t k = 0; k < touched_.size(); ++k) in_blossom_[touched_[k]] = 0;
             return int32_t(to);
           }
           const uint32_t m = uint32_t(mate_[to]);
@@ -179,7 +196,6 @@ class Blossom {
         }
       }
     }
-    for (size_t k = 0; k < touched_.size(); ++k) in_blossom_[touched_[k]] = 0;
     return -1;
   }
 
@@ -188,7 +204,8 @@ class Blossom {
   std::vector<int32_t>& mate_;
   std::vector<int32_t> parent_, base_;
   std::vector<uint8_t> used_, in_blossom_, on_path_, dead_;
-  std::vector<uint32_t> touched_, queue_, path_;
+  std::vector<int32_t> next_, tail_;  // each base's members: a list from the base to tail_
+  std::vector<uint32_t> touched_, queue_, path_, flagged_, fresh_, order_;
 };
 
 }  // namespace
