@@ -1,5 +1,5 @@
 // Mesh color texture files (C. Yuksel, "Mesh Color Textures", HPG 2017) with OpenImageIO:
-// 8-bit sRGB PNG of the base or atlas image (own zlib encoder, png_encode.h), half EXR with the
+// 8-bit sRGB PNG of the base or atlas image (own deflate encoder, png_encode.h), half EXR with the
 // chain as real MIP levels, float TIFF with one subimage per level; and reading any of them back.
 // Built with MESHCOLORS_OIIO=OFF (the Blender build) the writers are the small ones at the end of
 // this file and reading files throws IOError.
@@ -309,9 +309,9 @@ std::vector<TextureImage> texture_images_u8(const MeshColorTexture& t, TextureCo
 }
 
 #if MESHCOLORS_HAVE_OIIO
-// Own encoder (zlib, parallel bands), not OpenImageIO's (libpng, adaptive filters, level 6):
-// slightly smaller and 5-10x faster per thread on a noisy scan, where the PNGs were a large part
-// of a 110 s export (issue 13; figures in png_encode.h).
+// Own encoder (own deflate, zlib's checksums, parallel bands), not OpenImageIO's (libpng,
+// adaptive filters, level 6): slightly smaller and 5-10x faster per thread on a noisy scan,
+// where the PNGs were a large part of a 110 s export (issue 13; figures in png_encode.h).
 void write_texture_png(const std::string& path, const MeshColorTexture& t, TextureContainer container) {
   if (container == TextureContainer::Chain) container = TextureContainer::Base;
   int W, H;
