@@ -140,7 +140,10 @@ def test_pipeline_maps_share_the_base_color_layout():
     rng = np.random.default_rng(5)
     rough = pipeline.ImageData("rough", (rng.random((256, 256, 3)) * 255).astype(np.uint8), colorspace="linear")
     m = pipeline.MapData("Roughness", (md.corner_uvs * 0.8 + 0.1).astype(np.float32), md.face_image, [rough], data=True)
-    s = pipeline.default_settings(resolution="rmse:1.0")
+    # rmse:2 is within reach on spot's base color (most faces at r = 0: 4,797 of 5,856), never on
+    # the noise, which sits at its caps (5,036 faces above the base color's level). At rmse:1 the
+    # base color is out of reach too and sits at its own caps, mostly above the noise's: 0-4 faces.
+    s = pipeline.default_settings(resolution="rmse:2.0")
     alone = pipeline.convert(md, [_spot_rgb()], s)
     res = pipeline.convert(md, [_spot_rgb()], s, maps=[m])
     assert list(res.figures["maps"]) == ["Base Color", "Roughness"] and len(res.maps) == 1
