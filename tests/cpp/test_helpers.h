@@ -29,6 +29,16 @@ struct MeshData {
   }
 };
 
+// Options for sampling every face at level r with `method` on `threads` threads (0: all cores).
+inline SampleOptions fixed_options(Method method, int r, int threads) {
+  SampleOptions o;
+  o.method = method;
+  o.policy = Policy::Fixed;
+  o.fixed_r = r;
+  o.threads = threads;
+  return o;
+}
+
 // An n x n grid on the unit square in the plane z = 0, UV = (x, y), split into triangles (or
 // kept as quads), with the diagonal direction alternating so vertices have mixed valence.
 inline MeshData grid(int n, bool quads, float uv_scale = 1.0f, float uv_offset = 0.0f) {

@@ -110,22 +110,13 @@ double lattice_error(const Mesh& m, const MeshColors& colors, bool flat = false)
   return worst;
 }
 
-SampleOptions fixed(Method method, int r, int threads = 0) {
-  SampleOptions o;
-  o.method = method;
-  o.policy = Policy::Fixed;
-  o.fixed_r = r;
-  o.threads = threads;
-  return o;
-}
-
 }  // namespace
 
 TEST(NormalMap, PointSamplesAreTheDecodedField) {
   for (bool quads : {true, false}) {
     const Mesh m = framed_grid(8, quads).mesh();
     const Image im = field_image(256);
-    const MeshColors colors = sample(m, &im, 1, fixed(Method::Point, 3));
+    const MeshColors colors = sample(m, &im, 1, fixed_options(Method::Point, 3, 0));
     // Bilinear filtering of the map is all that separates them (measured 6.7e-5 on the Python
     // test's mesh); a missing decode or sign is off by more than 0.1.
     EXPECT_LT(lattice_error(m, colors), 3e-4) << quads;
@@ -135,29 +126,29 @@ TEST(NormalMap, PointSamplesAreTheDecodedField) {
 TEST(NormalMap, FlatMapIsTheInterpolatedNormal) {
   const Mesh m = framed_grid(6, true).mesh();
   const Image flat = field_image(16, true);
-  EXPECT_LT(lattice_error(m, sample(m, &flat, 1, fixed(Method::Point, 2)), true), 1e-6);
+  EXPECT_LT(lattice_error(m, sample(m, &flat, 1, fixed_options(Method::Point, 2, 0)), true), 1e-6);
 }
 
 TEST(NormalMap, FiltersDecodeAndMeasureInObjectSpace) {
   const Mesh m = framed_grid(8, false).mesh();
   const Image im = field_image(256);
   for (Method method : {Method::Area, Method::Fit}) {
-    const MeshColors colors = sample(m, &im, 1, fixed(method, 3));
+    const MeshColors colors = sample(m, &im, 1, fixed_options(method, 3, 0));
     EXPECT_LT(lattice_error(m, colors), 2e-3);
     const TextureError e = texture_error(m, &im, 1, colors);
     EXPECT_GT(e.psnr, 60.0);
     EXPECT_GT(e.texels, 10000u);
   }
   // Coarser sampling measures worse: the error is the decoded one, not a constant.
-  EXPECT_LT(texture_error(m, &im, 1, sample(m, &im, 1, fixed(Method::Area, 1))).psnr,
-            texture_error(m, &im, 1, sample(m, &im, 1, fixed(Method::Area, 3))).psnr - 10);
+  EXPECT_LT(texture_error(m, &im, 1, sample(m, &im, 1, fixed_options(Method::Area, 1, 0))).psnr,
+            texture_error(m, &im, 1, sample(m, &im, 1, fixed_options(Method::Area, 3, 0))).psnr - 10);
 }
 
 TEST(NormalMap, ThreadCountDoesNotMatter) {
   const Mesh m = framed_grid(8, false).mesh();
   const Image im = field_image(64);
   for (Method method : {Method::Point, Method::Area, Method::Fit, Method::Average}) {
-    const MeshColors a = sample(m, &im, 1, fixed(method, 3, 1)), b = sample(m, &im, 1, fixed(method, 3, 2));
+    const MeshColors a = sample(m, &im, 1, fixed_options(method, 3, 1)), b = sample(m, &im, 1, fixed_options(method, 3, 2));
     EXPECT_EQ(a.colors, b.colors);
   }
   SampleOptions o;
@@ -177,18 +168,18 @@ TEST(NormalMap, OrdinaryImagesIgnoreTheFrame) {
   const Mesh framed = g.mesh(), plain = build_mesh(g.data.input());
   const Image im = affine_image(32, 32);
   for (Method method : {Method::Point, Method::Area, Method::Fit, Method::Average})
-    EXPECT_EQ(sample(framed, &im, 1, fixed(method, 2)).colors, sample(plain, &im, 1, fixed(method, 2)).colors);
+    EXPECT_EQ(sample(framed, &im, 1, fixed_options(method, 2, 0)).colors, sample(plain, &im, 1, fixed_options(method, 2, 0)).colors);
 }
 
 TEST(NormalMap, BadInputThrows) {
   const FramedGrid g = framed_grid(2, true);
   const Mesh plain = build_mesh(g.data.input());
   const Image im = field_image(8);
-  EXPECT_THROW(sample(plain, &im, 1, fixed(Method::Point, 1)), Error);
+  EXPECT_THROW(sample(plain, &im, 1, fixed_options(Method::Point, 1, 0)), Error);
   std::vector<uint8_t> r(plain.face_count());
   EXPECT_THROW(choose_levels(plain, &im, 1, SampleOptions{}, r.data()), Error);
   const Mesh framed = g.mesh();
-  const MeshColors colors = sample(framed, &im, 1, fixed(Method::Point, 1));
+  const MeshColors colors = sample(framed, &im, 1, fixed_options(Method::Point, 1, 0));
   EXPECT_THROW(texture_error(plain, &im, 1, colors), Error);
   EXPECT_NO_THROW(texture_error(framed, &im, 1, colors));
 

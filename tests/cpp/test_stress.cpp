@@ -45,15 +45,6 @@ const char* name(Method m) {
   }
 }
 
-SampleOptions fixed(Method m, int r) {
-  SampleOptions o;
-  o.method = m;
-  o.policy = Policy::Fixed;
-  o.fixed_r = r;
-  o.threads = 2;
-  return o;
-}
-
 // One triangle (positions p, UVs uv: 9 and 6 floats).
 MeshData triangle(std::vector<float> p, std::vector<float> uv) {
   MeshData m;
@@ -192,7 +183,7 @@ void run_all(const MeshData& d, const std::vector<Image>& images, std::vector<in
   const Mesh mesh = build_mesh(in);
   for (Method m : kMethods)
     for (int r : levels) {
-      SampleOptions o = fixed(m, r);
+      SampleOptions o = fixed_options(m, r, 2);
       o.weighting = weighting;
       SampleStats st;
       const MeshColors c = sample(mesh, images.data(), images.size(), o, &st);
@@ -260,7 +251,7 @@ TEST(Stress, CoordinateScales) {
   const MeshData base = grid(3, false);
   for (Weighting w : {Weighting::Texture, Weighting::Surface})
     for (Method m : {Method::Area, Method::Fit, Method::Point}) {
-      SampleOptions o = fixed(m, 3);
+      SampleOptions o = fixed_options(m, 3, 2);
       o.weighting = w;
       const Mesh m1 = build_mesh(base.input());
       const MeshColors ref = sample(m1, img.data(), 1, o);
@@ -302,7 +293,7 @@ TEST(Stress, FarAndExtremeUVs) {
   for (float offset : {1e6f, -1e6f, 4e6f})
     for (Method m : kMethods) {
       const MeshData far = grid(4, false, 1.0f, offset);
-      const SampleOptions o = fixed(m, 3);
+      const SampleOptions o = fixed_options(m, 3, 2);
       const Mesh a = build_mesh(near.input()), b = build_mesh(far.input());
       const MeshColors ca = sample(a, img.data(), 1, o), cb = sample(b, img.data(), 1, o);
       double worst = 0;
@@ -340,7 +331,7 @@ TEST(Stress, MaxLevel) {
   const std::vector<Image> img = {affine_image(64, 64)};
   const Mesh mesh = build_mesh(d.input());
   for (Method m : {Method::Point, Method::Area, Method::Fit}) {
-    const MeshColors c = sample(mesh, img.data(), 1, fixed(m, kMaxLevel));
+    const MeshColors c = sample(mesh, img.data(), 1, fixed_options(m, kMaxLevel, 2));
     expect_finite_in_range(c, img, std::string("r=10 ") + name(m));
     const TextureError e = texture_error(mesh, img.data(), 1, c, 2);
     EXPECT_LE(e.rmse, 0.05) << name(m);
@@ -350,7 +341,7 @@ TEST(Stress, MaxLevel) {
       check_pack(mesh, c, 1.0, "pack r=10");
     }
   }
-  SampleOptions bad = fixed(Method::Area, kMaxLevel + 1);
+  SampleOptions bad = fixed_options(Method::Area, kMaxLevel + 1, 2);
   EXPECT_THROW(sample(mesh, img.data(), 1, bad), Error);
 }
 
@@ -369,7 +360,7 @@ TEST(Stress, DegenerateTextureSizes) {
   const Mesh mesh = build_mesh(d.input());
   for (Policy p : {Policy::Density, Policy::ErrorTarget})
     for (Method m : kMethods) {
-      SampleOptions o = fixed(m, 0);
+      SampleOptions o = fixed_options(m, 0, 2);
       o.policy = p;
       o.target_rmse = 0.5;
       o.max_r = 5;
@@ -393,7 +384,7 @@ TEST(Stress, SaturatedAndHdrColors) {
     const double range = hdr ? 1e4 : 1.0;
     run_all(d, img, {0, 3, 5}, -1, hdr ? "HDR" : "saturated");
     for (Method m : kMethods) {
-      SampleOptions o = fixed(m, 4);
+      SampleOptions o = fixed_options(m, 4, 2);
       o.policy = Policy::ErrorTarget;
       o.target_rmse = 1.0;
       const MeshColors c = sample(mesh, img.data(), 1, o);
@@ -437,7 +428,7 @@ TEST(Stress, FitBadlyConditioned) {
     in.allow_degenerate = true;
     const Mesh mesh = build_mesh(in);
     for (int r : {0, 2, 4, 6}) {
-      SampleOptions oa = fixed(Method::Area, r), of = fixed(Method::Fit, r);
+      SampleOptions oa = fixed_options(Method::Area, r, 2), of = fixed_options(Method::Fit, r, 2);
       oa.weighting = of.weighting = w;
       of.fit_iterations = 50;
       SampleStats st;
@@ -453,7 +444,7 @@ TEST(Stress, FitBadlyConditioned) {
     }
   }
   // Cancel after the first progress report: the call throws Cancelled instead of running on.
-  SampleOptions o = fixed(Method::Fit, 6);
+  SampleOptions o = fixed_options(Method::Fit, 6, 2);
   o.progress = [](double f) { return f <= 0.0; };
   const MeshData g4 = grid(4, false);  // the Mesh keeps views of these arrays
   const Mesh mesh = build_mesh(g4.input());
@@ -495,7 +486,7 @@ TEST(Stress, MixedAndNonManifold) {
   run_all(d, img, {0, 1, 3, 5}, -1, "mixed");
   for (Method m : kMethods)
     for (Policy p : {Policy::Fixed, Policy::Density, Policy::ErrorTarget}) {
-      SampleOptions o = fixed(m, 2);
+      SampleOptions o = fixed_options(m, 2, 2);
       o.policy = p;
       o.target_rmse = 4.0;
       const MeshColors c = sample(mesh, img.data(), img.size(), o);
