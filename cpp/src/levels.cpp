@@ -253,10 +253,6 @@ FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi, do
   out.texels = w * double(n);
   glm::vec2 c[4];
   const TexelFrame frame = face_texel_corners(mesh, f, image, c);
-  auto point_in_frame = [&](float x, float y) {
-    return size == 3 ? c[0] + x * (c[1] - c[0]) + y * (c[2] - c[0])
-                     : (1 - x) * (1 - y) * c[0] + x * (1 - y) * c[1] + x * y * c[2] + (1 - x) * y * c[3];
-  };
   // A face of few texel centres is judged between them (kJudgedTexels): the filtered texture
   // (wrap, clip, interpolation as the samplers read it) at an area-uniform grid of points, each
   // standing for an equal share of the face's texels. `quadrature` counts the points that stand
@@ -266,7 +262,7 @@ FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi, do
     pos.clear(), lin.clear(), srgb.clear();
     auto judge = [&](float x, float y) {
       float t[4];
-      const glm::vec2 q = point_in_frame(x, y);
+      const glm::vec2 q = face_point(c, size, x, y);
       fetch_bilinear(image, frame, q.x, q.y, t);
       add_point(x, y, t);
     };
@@ -301,7 +297,7 @@ FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi, do
   }
   auto tap = [&](uint32_t i, uint32_t j, uint32_t S, float* dst) {
     const float x = float(i) / float(S), y = float(j) / float(S);
-    const glm::vec2 q = point_in_frame(x, y);
+    const glm::vec2 q = face_point(c, size, x, y);
     fetch_bilinear(image, frame, q.x, q.y, dst);
     if (normal_map) decode_tangent_normal(tangents, x, y, dst);
   };

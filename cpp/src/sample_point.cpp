@@ -25,8 +25,7 @@ void point_taps(const Mesh& mesh, const MeshColors& colors, const Image* images,
   auto walk = [&](auto&& fetch, const auto& decode) {
     auto tap = [&](uint32_t i, uint32_t j, float* out) {
       const float x = float(i) * invS, y = float(j) * invS;
-      const glm::vec2 p = size == 3 ? c[0] + x * (c[1] - c[0]) + y * (c[2] - c[0])
-                                    : (1 - x) * (1 - y) * c[0] + x * (1 - y) * c[1] + x * y * c[2] + (1 - x) * y * c[3];
+      const glm::vec2 p = face_point(c, size, x, y);
       fetch(p.x, p.y, out);
       decode(x, y, out);
     };

@@ -50,6 +50,13 @@ inline TexelFrame face_texel_corners(const Mesh& mesh, size_t f, const Image& im
   return frame;
 }
 
+// The point at face coordinates (x, y) of a face of `size` corners c (as face_texel_corners gives
+// them): barycentric on a triangle (x, y the weights of corners 1 and 2), bilinear on a quad.
+inline glm::vec2 face_point(const glm::vec2* c, uint32_t size, float x, float y) {
+  return size == 3 ? c[0] + x * (c[1] - c[0]) + y * (c[2] - c[0])
+                   : (1 - x) * (1 - y) * c[0] + x * (1 - y) * c[1] + x * y * c[2] + (1 - x) * y * c[3];
+}
+
 inline void fetch_bilinear(const Image& im, const TexelFrame& frame, float lx, float ly, float out[4]) {
   // Offsets past 2^30 texels (a face spanning more than that in UV, where float holds no texel
   // precision anyway) are clamped, so the int conversion below stays defined (also for NaN).
