@@ -91,23 +91,16 @@ def level0_texels(md, face_r, options, info):
 
 def pixels_at(img, texels):
     """(N, 4) float32 texels of an image at flat indices of its rows from the top (as
-    sample_texels gives them), read from Blender's buffer (rows from the bottom) without a
-    flipped copy of the whole image."""
-    w, h = img.size[:]
-    c = img.channels
-    if c != 4:
-        raise ValueError("image %r has %d channels, not RGBA" % (img.name, c))
-    buf = np.empty(w * h * 4, np.float32)
-    img.pixels.foreach_get(buf)
-    px = buf.reshape(-1, 4)
+    sample_texels gives them), read through store.image_pixels' flipped view (no flipped copy of
+    the whole image)."""
+    px = store.image_pixels(img)
+    if px.shape[2] != 4:
+        raise ValueError("image %r has %d channels, not RGBA" % (img.name, px.shape[2]))
     out = np.empty((len(texels), 4), np.float32)
     step = store.CHUNK
     for k in range(0, len(texels), step):  # in chunks: small temporaries (page faults were most of it)
-        y, x = np.divmod(texels[k:k + step], w)
-        y -= h - 1
-        y *= -w
-        y += x
-        out[k:k + step] = px[y]
+        y, x = np.divmod(texels[k:k + step], px.shape[1])
+        out[k:k + step] = px[y, x]
     return out
 
 
