@@ -29,30 +29,6 @@ void source_range(const SampleContext& ctx, float lo[4], float hi[4]) {
   }
 }
 
-void clamp_to_source_range(SampleContext& ctx, SampleStats& stats) {
-  float lo[4], hi[4];
-  source_range(ctx, lo, hi);
-  // Per chunk counts, summed in chunk order: the same total whatever the thread count.
-  const size_t N = ctx.colors.sample_count(), grain = 16384;
-  std::vector<size_t> counts((N + grain - 1) / grain, 0);
-  float* colors = ctx.colors.colors.data();
-  parallel_for(N, grain, ctx.threads, [&](size_t begin, size_t end) {
-    typedef int i4 __attribute__((vector_size(16)));
-    const f4 L = load4(lo), H = load4(hi);
-    i4 changed = {0, 0, 0, 0};
-    for (float* x = colors + 4 * begin, *stop = colors + 4 * end; x < stop; x += 4) {
-      const f4 v = load4(x), w = v > L ? (v < H ? v : H) : L;  // NaN -> lo
-      changed -= w != v;  // -1 where it changed (NaN included)
-      store4(x, w);
-    }
-    const size_t n = size_t(changed[0]) + size_t(changed[1]) + size_t(changed[2]) + size_t(changed[3]);
-    counts[begin / grain] = n;
-  });
-  size_t clamped = 0;
-  for (size_t n : counts) clamped += n;
-  stats.clamped = clamped;
-}
-
 MeshColors run(const Mesh& mesh, const Image* images, size_t image_count, const uint8_t* face_r,
                const SampleOptions& options, SampleStats* stats_out, Progress& progress,
                std::chrono::steady_clock::time_point start) {
@@ -117,8 +93,8 @@ MeshColors run(const Mesh& mesh, const Image* images, size_t image_count, const 
     std::vector<float> residual, mass;
     sample_area(ctx, &residual, &mass);
     step(0.5, 0.95);
+    source_range(ctx, ctx.clamp_lo, ctx.clamp_hi);  // sample_fit clamps in its last pass
     sample_fit(ctx, residual, mass, stats);
-    clamp_to_source_range(ctx, stats);
   }
   progress.check();
   stats.samples = ctx.colors.sample_count();

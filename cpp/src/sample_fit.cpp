@@ -67,6 +67,24 @@ enum Dot { kRZ, kRR, kBB, kPAP, kAZ, kAIA, kAR, kAA, kDots };
 using Dots = std::array<Vec4d, kDots>;
 constexpr size_t kBlock = 256;  // samples per float partial sum (then double)
 
+// Two samples' four channels as one value: 8-wide where the CPU has AVX2 (the kernels below are
+// compiled twice, see use_avx2), two 4-wide halves otherwise. Element-wise the same IEEE float
+// operations either way (no FMA target, so no contraction): both builds give the same bits.
+// always_inline: an f8 passed between the two builds out of line would change the ABI (-Wpsabi).
+#define MC_HOT inline __attribute__((always_inline))
+// GCC warns about the f8 type at the end of the file whatever pragma scope; nothing here crosses the ABI.
+#pragma GCC diagnostic ignored "-Wpsabi"
+typedef float f8 __attribute__((vector_size(32)));
+MC_HOT f8 load8(const float* p) {
+  f8 v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+MC_HOT void store8(float* p, f8 v) { std::memcpy(p, &v, sizeof v); }
+MC_HOT f8 pair(float a, float b) { return f8{a, a, a, a, b, b, b, b}; }
+MC_HOT f8 twice(f4 v) { return f8{v[0], v[1], v[2], v[3], v[0], v[1], v[2], v[3]}; }
+MC_HOT f4 halves(f8 v) { return f4{v[0], v[1], v[2], v[3]} + f4{v[4], v[5], v[6], v[7]}; }
+
 // CG's pointwise step on samples [begin, end), before their product. First pass (first = true):
 // `mass` holds the lumped mass, inverted in place, and p = D^-1 r; later: x += a p, r -= a Ap,
 // p = D^-1 r + b p. Sums r.D^-1 r, r.r (and on the first pass |D x + r|^2, the lumped b).
@@ -79,19 +97,48 @@ struct Step {
   float sigma = 1;
   f4 alpha = {0, 0, 0, 0}, beta = {0, 0, 0, 0};
 };
-inline void step_samples(const Step& st, size_t begin, size_t end, float* x, float* r, float* inv_mass, float* p,
-                         const float* Ap, Dots& d) {
+// Two samples at a time (f8), an odd last one alone (f4).
+template <bool First>
+MC_HOT void step_range(const Step& st, size_t begin, size_t end, float* x, float* r, float* inv_mass, float* p,
+                       const float* Ap, Dots& d) {
+  const f8 alpha = twice(st.alpha), beta = twice(st.beta);
+  const float sigma = st.sigma;
   for (size_t b0 = begin; b0 < end; b0 += kBlock) {  // float sums per block, double across blocks
-    f4 rz = {0, 0, 0, 0}, rr = rz, bb = rz;
-    for (size_t s = b0, b1 = std::min(end, b0 + kBlock); s < b1; ++s) {
+    f8 rz = {0, 0, 0, 0, 0, 0, 0, 0}, rr = rz, bb = rz;
+    const size_t b1 = std::min(end, b0 + kBlock);
+    size_t s = b0;
+    for (; s + 2 <= b1; s += 2) {
+      f8 R = load8(r + 4 * s), P, inv;
+      if (First) {
+        const float m0 = inv_mass[s], m1 = inv_mass[s + 1];
+        const float i0 = m0 > 0 ? 1.0f / m0 : 0.0f, i1 = m1 > 0 ? 1.0f / m1 : 0.0f;
+        inv_mass[s] = i0, inv_mass[s + 1] = i1;
+        inv = pair(i0, i1);
+        const f8 lumped = sigma * (pair(m0, m1) * load8(x + 4 * s) + R);
+        bb += lumped * lumped;
+        P = R * inv;
+      } else {
+        inv = pair(inv_mass[s], inv_mass[s + 1]);
+        const f8 Po = load8(p + 4 * s);
+        store8(x + 4 * s, load8(x + 4 * s) + alpha * Po);
+        R -= alpha * load8(Ap + 4 * s);
+        store8(r + 4 * s, R);
+        P = R * inv + beta * Po;
+      }
+      store8(p + 4 * s, P);
+      const f8 Rs = sigma * R;
+      rz += Rs * (R * inv), rr += Rs * Rs;
+    }
+    f4 rz4 = halves(rz), rr4 = halves(rr), bb4 = halves(bb);
+    if (s < b1) {  // the odd last sample
       f4 R = load4(r + 4 * s), P;
       float inv;
-      if (st.first) {
+      if (First) {
         const float m = inv_mass[s];
         inv = m > 0 ? 1.0f / m : 0.0f;
         inv_mass[s] = inv;
-        const f4 lumped = st.sigma * (m * load4(x + 4 * s) + R);
-        bb += lumped * lumped;
+        const f4 lumped = sigma * (m * load4(x + 4 * s) + R);
+        bb4 += lumped * lumped;
         P = R * inv;
       } else {
         inv = inv_mass[s];
@@ -102,24 +149,39 @@ inline void step_samples(const Step& st, size_t begin, size_t end, float* x, flo
         P = R * inv + st.beta * Po;
       }
       store4(p + 4 * s, P);
-      const f4 Rs = st.sigma * R;
-      rz += Rs * (R * inv), rr += Rs * Rs;
+      const f4 Rs = sigma * R;
+      rz4 += Rs * (R * inv), rr4 += Rs * Rs;
     }
-    for (int c = 0; c < 4; ++c) d[kRZ][c] += rz[c], d[kRR][c] += rr[c], d[kBB][c] += bb[c];
+    for (int c = 0; c < 4; ++c) d[kRZ][c] += rz4[c], d[kRR][c] += rr4[c], d[kBB][c] += bb4[c];
   }
+}
+MC_HOT void step_samples(const Step& st, size_t begin, size_t end, float* x, float* r, float* inv_mass, float* p,
+                         const float* Ap, Dots& d) {
+  if (st.first)
+    step_range<true>(st, begin, end, x, r, inv_mass, p, Ap, d);
+  else
+    step_range<false>(st, begin, end, x, r, inv_mass, p, Ap, d);
 }
 
 // The dots of the new direction on samples [begin, end), once their Ap is complete.
-inline void direction_dots(float sigma, size_t begin, size_t end, const float* r, const float* inv_mass,
+MC_HOT void direction_dots(float sigma, size_t begin, size_t end, const float* r, const float* inv_mass,
                            const float* p, const float* Ap, Dots& d) {
   for (size_t b0 = begin; b0 < end; b0 += kBlock) {
-    f4 pap = {0, 0, 0, 0}, az = pap, aia = pap, ar = pap, aa = pap;
-    for (size_t s = b0, b1 = std::min(end, b0 + kBlock); s < b1; ++s) {
+    f8 pap = {0, 0, 0, 0, 0, 0, 0, 0}, az = pap, aia = pap, ar = pap, aa = pap;
+    const size_t b1 = std::min(end, b0 + kBlock);
+    size_t s = b0;
+    for (; s + 2 <= b1; s += 2) {
+      const f8 A0 = load8(Ap + 4 * s), A = sigma * A0, R = load8(r + 4 * s);
+      const f8 AI = A * pair(inv_mass[s], inv_mass[s + 1]);
+      pap += load8(p + 4 * s) * A, az += AI * R, aia += AI * A0, ar += A * (sigma * R), aa += A * A;
+    }
+    f4 pap4 = halves(pap), az4 = halves(az), aia4 = halves(aia), ar4 = halves(ar), aa4 = halves(aa);
+    if (s < b1) {
       const f4 A0 = load4(Ap + 4 * s), A = sigma * A0, R = load4(r + 4 * s), AI = A * inv_mass[s];
-      pap += load4(p + 4 * s) * A, az += AI * R, aia += AI * A0, ar += A * (sigma * R), aa += A * A;
+      pap4 += load4(p + 4 * s) * A, az4 += AI * R, aia4 += AI * A0, ar4 += A * (sigma * R), aa4 += A * A;
     }
     for (int c = 0; c < 4; ++c)
-      d[kPAP][c] += pap[c], d[kAZ][c] += az[c], d[kAIA][c] += aia[c], d[kAR][c] += ar[c], d[kAA][c] += aa[c];
+      d[kPAP][c] += pap4[c], d[kAZ][c] += az4[c], d[kAIA][c] += aia4[c], d[kAR][c] += ar4[c], d[kAA][c] += aa4[c];
   }
 }
 
@@ -141,8 +203,8 @@ struct Boundary {
 // boundary slots' into b.out; `in` and `out` are the thread's buffers. Triangles (flat: every cell
 // has the mass A/12 [2 1 1; 1 2 1; 1 1 2]) as a stencil over the interior, the cells along the
 // boundary one by one; quads cell by cell with the Gauss rule.
-void face_product(SampleContext& ctx, size_t f, const float* p, float* Ap, Boundary& b, std::vector<float>& in,
-                  std::vector<float>& out) {
+MC_HOT void face_product(SampleContext& ctx, size_t f, const float* p, float* Ap, Boundary& b, std::vector<float>& in,
+                         std::vector<float>& out) {
   const Mesh& mesh = ctx.mesh;
   const MeshColors& colors = ctx.colors;
   const uint32_t size = mesh.face_size(f), S = level_segments(colors.face_r[f]);
@@ -177,13 +239,20 @@ void face_product(SampleContext& ctx, size_t f, const float* p, float* Ap, Bound
       const float* __restrict r0 = I + 4 * slot_index(3, S, 0, j);
       const float* __restrict rp = I + 4 * slot_index(3, S, 0, j + 1);
       float* __restrict o = Ap + 4 * (interior + interior_index(3, S, 1, j)) - 4;  // o + 4 i: slot (i, j)
-      // Four channels as one f4 (the scalar loop did not vectorize: 2x the time of the pass).
-      f4 left = load4(r0), mid = load4(r0 + 4), up = load4(rm + 4);
-      for (uint32_t i = 1; i + j < S; ++i) {
-        const f4 right = load4(r0 + 4 * (i + 1)), up_right = load4(rm + 4 * (i + 1));
+      // Four channels as one f4 (the scalar loop did not vectorize: 2x the time of the pass), two
+      // slots as one f8 (the same sums per lane).
+      uint32_t i = 1;
+      for (; i + 1 + j < S; i += 2) {
+        const f8 down = load8(rp + 4 * i) + load8(rp + 4 * (i - 1));
+        const f8 left = load8(r0 + 4 * (i - 1)), mid = load8(r0 + 4 * i), right = load8(r0 + 4 * (i + 1));
+        const f8 up = load8(rm + 4 * i), up_right = load8(rm + 4 * (i + 1));
+        store8(o + 4 * i, A2 * (6 * mid + ((left + right) + (up + up_right) + down)));
+      }
+      if (i + j < S) {
         const f4 down = load4(rp + 4 * i) + load4(rp + 4 * (i - 1));
+        const f4 left = load4(r0 + 4 * (i - 1)), mid = load4(r0 + 4 * i), right = load4(r0 + 4 * (i + 1));
+        const f4 up = load4(rm + 4 * i), up_right = load4(rm + 4 * (i + 1));
         store4(o + 4 * i, A2 * (6 * mid + ((left + right) + (up + up_right) + down)));
-        left = mid, mid = right, up = up_right;
       }
     }
     // The boundary slots, straight into the compact boundary buffer (edge k, position pos): a
@@ -270,6 +339,54 @@ Dots reduce(size_t N, int threads, const Body& body) {
   return sum;
 }
 
+// Faces [begin, end) of one pass: each steps its interior samples (contiguous in the storage) just
+// before its product reads them, then sums its new direction's dots.
+MC_HOT void faces_body(SampleContext& ctx, const Step& st, size_t begin, size_t end, float* x, float* r,
+                       float* inv_mass, float* p, float* Ap, Boundary& b, std::vector<Dots>& face_dots) {
+  const Mesh& mesh = ctx.mesh;
+  const MeshColors& colors = ctx.colors;
+  const uint64_t NB = colors.face_base();
+  std::vector<float> in, out;
+  for (size_t f = begin; f < end; ++f) {
+    const uint32_t size = mesh.face_size(f), S = level_segments(colors.face_r[f]);
+    const size_t i0 = NB + colors.face_first[f], i1 = i0 + interior_count(size, S);
+    Dots& d = face_dots[f];
+    d = {};
+    step_samples(st, i0, i1, x, r, inv_mass, p, Ap, d);
+    face_product(ctx, f, p, Ap, b, in, out);
+    direction_dots(st.sigma, i0, i1, r, inv_mass, p, Ap, d);
+  }
+}
+
+// The kernels twice: for AVX2 (an f8 in one register: spot's pass 36 -> XX ms) and for the
+// baseline ISA (f8 as two f4). The same operations per lane, so the same results; no FMA.
+#if defined(__x86_64__) || defined(__i386__)
+#define MC_AVX2 __attribute__((target("avx2")))
+bool use_avx2() {
+  static const bool yes = __builtin_cpu_supports("avx2");
+  return yes;
+}
+#else
+#define MC_AVX2
+bool use_avx2() { return false; }
+#endif
+#define MC_KERNELS(SUFFIX, ATTR)                                                                                   \
+  ATTR void faces_##SUFFIX(SampleContext& ctx, const Step& st, size_t begin, size_t end, float* x, float* r,       \
+                           float* inv_mass, float* p, float* Ap, Boundary& b, std::vector<Dots>& face_dots) {    \
+    faces_body(ctx, st, begin, end, x, r, inv_mass, p, Ap, b, face_dots);                                        \
+  }                                                                                                              \
+  ATTR void seam_step_##SUFFIX(const Step& st, size_t begin, size_t end, float* x, float* r, float* inv_mass,     \
+                               float* p, const float* Ap, Dots& d) {                                             \
+    step_samples(st, begin, end, x, r, inv_mass, p, Ap, d);                                                      \
+  }                                                                                                              \
+  ATTR void seam_dots_##SUFFIX(float sigma, size_t begin, size_t end, const float* r, const float* inv_mass,      \
+                               const float* p, const float* Ap, Dots& d) {                                       \
+    direction_dots(sigma, begin, end, r, inv_mass, p, Ap, d);                                                    \
+  }
+MC_KERNELS(avx2, MC_AVX2)
+MC_KERNELS(base, )
+#undef MC_KERNELS
+
 // One pass of CG: the pointwise step, then Ap = M p and the new direction's dots. Vertex and edge
 // samples (shared between faces) are stepped first in a pass of their own; each face steps its
 // interior samples (contiguous in the storage) just before its product reads them. Sums per face
@@ -279,25 +396,20 @@ Dots cg_pass(SampleContext& ctx, const Step& st, float* x, float* r, float* inv_
   const Mesh& mesh = ctx.mesh;
   const MeshColors& colors = ctx.colors;
   const uint64_t NB = colors.face_base();
+  const bool wide = use_avx2();
   Dots total = reduce(NB, ctx.threads, [&](size_t begin, size_t end, Dots& d) {
-    step_samples(st, begin, end, x, r, inv_mass, p, Ap, d);
+    wide ? seam_step_avx2(st, begin, end, x, r, inv_mass, p, Ap, d)
+         : seam_step_base(st, begin, end, x, r, inv_mass, p, Ap, d);
   });
   parallel_for(mesh.face_count(), 64, ctx.threads, [&](size_t begin, size_t end) {
-    std::vector<float> in, out;
-    for (size_t f = begin; f < end; ++f) {
-      const uint32_t size = mesh.face_size(f), S = level_segments(colors.face_r[f]);
-      const size_t i0 = NB + colors.face_first[f], i1 = i0 + interior_count(size, S);
-      Dots& d = face_dots[f];
-      d = {};
-      step_samples(st, i0, i1, x, r, inv_mass, p, Ap, d);
-      face_product(ctx, f, p, Ap, b, in, out);
-      direction_dots(st.sigma, i0, i1, r, inv_mass, p, Ap, d);
-    }
+    wide ? faces_avx2(ctx, st, begin, end, x, r, inv_mass, p, Ap, b, face_dots)
+         : faces_base(ctx, st, begin, end, x, r, inv_mass, p, Ap, b, face_dots);
   });
   // Vertex and edge samples: the sum of their boundary slots' results (P^T), then their dots.
   gather_boundary_slots(mesh, colors, b.first, b.out.data(), b.zero.data(), Ap, b.den.data(), ctx.threads);
   const Dots seam = reduce(NB, ctx.threads, [&](size_t begin, size_t end, Dots& d) {
-    direction_dots(st.sigma, begin, end, r, inv_mass, p, Ap, d);
+    wide ? seam_dots_avx2(st.sigma, begin, end, r, inv_mass, p, Ap, d)
+         : seam_dots_base(st.sigma, begin, end, r, inv_mass, p, Ap, d);
   });
   for (const Dots& d : face_dots)
     for (int i = 0; i < kDots; ++i)
@@ -305,6 +417,31 @@ Dots cg_pass(SampleContext& ctx, const Step& st, float* x, float* r, float* inv_
   for (int i = 0; i < kDots; ++i)
     for (int c = 0; c < 4; ++c) total[i][c] += seam[i][c];
   return total;
+}
+
+// The last step x += a p (p null: none) and the clamp into [ctx.clamp_lo, ctx.clamp_hi] per
+// channel (NaN to lo) in one pass over the colors; stats.clamped = the channels it changed, per
+// chunk and summed in chunk order, the same for any thread count. (Two passes before: the step,
+// then sample.cpp's clamp, ~2.6 ns per sample each on spot.)
+void finish(SampleContext& ctx, const float* p, f4 alpha, SampleStats& stats) {
+  const size_t N = ctx.colors.sample_count(), grain = 16384;
+  std::vector<size_t> counts((N + grain - 1) / grain, 0);
+  float* colors = ctx.colors.colors.data();
+  const f4 L = load4(ctx.clamp_lo), H = load4(ctx.clamp_hi);
+  parallel_for(N, grain, ctx.threads, [&](size_t begin, size_t end) {
+    typedef int i4 __attribute__((vector_size(16)));
+    i4 changed = {0, 0, 0, 0};
+    for (size_t s = begin; s < end; ++s) {
+      f4 v = load4(colors + 4 * s);
+      if (p) v = v + alpha * load4(p + 4 * s);
+      const f4 w = v > L ? (v < H ? v : H) : L;  // NaN -> lo
+      changed -= w != v;  // -1 where it changed (NaN included)
+      store4(colors + 4 * s, w);
+    }
+    counts[begin / grain] = size_t(changed[0]) + size_t(changed[1]) + size_t(changed[2]) + size_t(changed[3]);
+  });
+  stats.clamped = 0;
+  for (size_t n : counts) stats.clamped += n;
 }
 
 }  // namespace
@@ -325,6 +462,7 @@ void sample_fit(SampleContext& ctx, std::vector<float>& residual, std::vector<fl
     float* c = ctx.colors.colors.data();
     for (size_t s = 0; s < mass.size(); ++s)
       if (mass[s] > 0) store4(c + 4 * s, load4(c + 4 * s) + load4(residual.data() + 4 * s) / mass[s]);
+    finish(ctx, nullptr, f4{0, 0, 0, 0}, stats);
     stats.fit_iterations = 0;
     stats.fit_residual = 0;
     return;
@@ -371,6 +509,7 @@ void sample_fit(SampleContext& ctx, std::vector<float>& residual, std::vector<fl
   };
   const int max_iter = ctx.options.fit_iterations;
   int it = 0;
+  f4 last_alpha = {0, 0, 0, 0};  // the last iteration's step, added in finish()
   while (!converged(rr)) {
     // x, r are iterate `it`; p, Ap its direction with their dots in d.
     Vec4d rz_next, rr_next;
@@ -382,12 +521,8 @@ void sample_fit(SampleContext& ctx, std::vector<float>& residual, std::vector<fl
     }
     ++it;
     const bool last = converged(rr_next) || it >= max_iter;
-    if (last) {  // x += a p; r is not needed any more
-      const f4 alpha = st.alpha;
-      float* P = p.get();
-      parallel_for(N, 4096, ctx.threads, [&](size_t begin, size_t end) {
-        for (size_t s = begin; s < end; ++s) store4(x + 4 * s, load4(x + 4 * s) + alpha * load4(P + 4 * s));
-      });
+    if (last) {  // x += a p, in the clamp's pass; r is not needed any more
+      last_alpha = st.alpha;
       rr = rr_next;
       ctx.progress.report(size_t(it), size_t(max_iter));
       break;
@@ -400,6 +535,7 @@ void sample_fit(SampleContext& ctx, std::vector<float>& residual, std::vector<fl
   }
   converged(rr);
   ctx.progress.check();
+  finish(ctx, p.get(), last_alpha, stats);
   stats.fit_iterations = it;
   stats.fit_residual = residual_norm;
 }

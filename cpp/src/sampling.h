@@ -126,7 +126,9 @@ void apply_mass(SampleContext& ctx, const std::vector<float>& x, std::vector<flo
 // Fit: solves M c = b, b = M c_point + residual, given area's outputs: the point colors in
 // ctx.colors, the residual integrals and the lumped mass (conjugate gradients from the point
 // colors, first direction area's correction, lumped-mass preconditioner; with fit_iterations <= 0
-// the area colors c_point + residual / mass). `residual` and `mass` (inverted) are overwritten.
+// the area colors c_point + residual / mass), then clamped per channel into [ctx.clamp_lo,
+// ctx.clamp_hi] (NaN to lo; stats.clamped counts the changed channels). `residual` and `mass`
+// (inverted) are overwritten.
 void sample_fit(SampleContext& ctx, std::vector<float>& residual, std::vector<float>& mass, SampleStats& stats);
 
 }  // namespace meshcolors
