@@ -25,8 +25,12 @@ error that the coarse lattice represents (coarse_share): e = converged fit (tole
 the colors after k = 0 (area), 1, 2, 3 iterations, restricted to the r-1 lattice by the mesh-color
 mip (full weighting, MeshColors.mip(1)) and interpolated back (MeshColors.evaluate, linear) at the
 interior lattice points: |e - P R e| / |e| near 1 means the error lies in modes the coarse grid
-cannot represent, so no coarse-grid correction removes much of it (a smooth e gives ~0). goals()
-returns [(goal name, met, figures)].
+cannot represent, so no coarse-grid correction removes much of it (a smooth e gives ~0). The row
+also prints the budget: fit's floor (fit_iterations=0: area's pass in fit mode, which writes the
+residual and mass out, and the clamp; timed with the others, least CPU) as a multiple of area,
+and the cost of one CG pass, (fit - floor) / iterations, so 2x area leaves (2 - floor) / pass
+passes for the solve; and the converged fit's RMSE (tolerance 1e-9), the error an exact solver
+would give. goals() returns [(goal name, met, figures)].
 """
 from __future__ import annotations
 
@@ -96,16 +100,23 @@ def child(spec: dict) -> dict:
     mesh = mc.Mesh(d["positions"], d["face_sizes"], d["corner_vertices"], d["corner_uvs"])
     image = mc.Image.read(str(ROOT / "tests" / "data" / name / f"{name}_texture.png"))
     out = {}
-    best = {m: [float("inf"), float("inf")] for m in ("area", "fit")}
+    # "floor": fit with fit_iterations=0, i.e. area's pass in fit mode (residual and mass written
+    # out) and the clamp, no CG: what fit costs before its solver does anything.
+    runs = {"area": {"method": "area"}, "fit": {"method": "fit"}, "floor": {"method": "fit", "fit_iterations": 0}}
+    best = {m: [float("inf"), float("inf")] for m in runs}
     colors = {}
     for _ in range(spec["repeat"]):
-        for method in ("area", "fit"):
+        for method, o in runs.items():
             w, c = time.perf_counter(), time.process_time()
-            colors[method] = mc.sample(mesh, [image], method=method, resolution="density", threads=spec["threads"])
+            colors[method] = mc.sample(mesh, [image], resolution="density", threads=spec["threads"], **o)
             best[method][0] = min(best[method][0], time.perf_counter() - w)
             best[method][1] = min(best[method][1], time.process_time() - c)
+    out["floor"] = {"seconds": best["floor"][0], "cpu_seconds": best["floor"][1]}
     if spec.get("caps"):
         out["coarse_share"] = coarse_share(mc, mesh, image, spec["threads"])
+        conv = mc.sample(mesh, [image], method="fit", resolution="density", threads=spec["threads"], fit_tolerance=1e-9)
+        out["converged"] = {"iterations": int(conv.stats.fit_iterations),
+                            "rmse": float(mc.texture_error(mesh, [image], conv, threads=2).rmse)}
         out["rmse_by_iterations"] = {}
         for cap in spec["caps"]:
             c = mc.sample(mesh, [image], method="fit", resolution="density", threads=spec["threads"], fit_iterations=cap)
@@ -154,6 +165,9 @@ def print_table(results: dict, threads: int) -> None:
                 m = r[module][method]
                 print(f"{model:6} {module:8} {method:6} {m['samples']:9d} {m['seconds']:8.3f} {m['cpu_seconds']:7.3f} "
                       f"{m['iterations']:5d} {m['residual']:9.2e} {m['rmse']:8.5f}")
+            if "floor" in r[module]:  # fit_iterations=0
+                m = r[module]["floor"]
+                print(f"{model:6} {module:8} {'floor':6} {'':9} {m['seconds']:8.3f} {m['cpu_seconds']:7.3f}")
 
 
 def goals(results: dict | None = None, baseline: str | None = None, repeat: int = 5,
@@ -189,11 +203,21 @@ def goals(results: dict | None = None, baseline: str | None = None, repeat: int 
         share = "; ".join(
             f"{m} " + ", ".join((f"after {k}: {v[1]:.3f}" if k.isdigit() else f"{k} {v[1]:.3f}") for k, v in r["new"].get("coarse_share", {}).items())
             for m, r in results.items())
+        budget = "; ".join(
+            f"{m} floor {r['new']['floor']['cpu_seconds']:.3f} s = "
+            f"{r['new']['floor']['cpu_seconds'] / r['new']['area']['cpu_seconds']:.2f}x area, a CG pass "
+            f"~{(r['new']['fit']['cpu_seconds'] - r['new']['floor']['cpu_seconds']) / max(r['new']['fit']['iterations'], 1):.3f} s "
+            f"= {(r['new']['fit']['cpu_seconds'] - r['new']['floor']['cpu_seconds']) / max(r['new']['fit']['iterations'], 1) / r['new']['area']['cpu_seconds']:.2f}x area"
+            for m, r in results.items() if "floor" in r["new"])
+        conv = "; ".join(f"{m} {r['new']['converged']['rmse']:.5f} ({r['new']['converged']['iterations']} it)"
+                         for m, r in results.items() if "converged" in r["new"])
         out.append(("4 solver: multilevel over the mesh-color mip levels", False,
                     f"not built: one-grid CG from the point colors, lumped-mass preconditioned, one pass over the "
                     f"samples per iteration; iterations to |r|/|b| < 1e-5: {its} (see cpp/src/sample_fit.cpp's "
                     f"header for why coarse grids do not help); RMSE by iteration cap: {caps}; fit's remaining "
-                    f"error outside the r-1 lattice, |e - P R e| / |e| (interior samples): {share}"))
+                    f"error outside the r-1 lattice, |e - P R e| / |e| (interior samples): {share}; the budget against 2x "
+                    f"area, from fit's floor (fit_iterations=0: area's pass in fit mode + the clamp, least CPU) and a "
+                    f"CG pass ((fit - floor) / iterations): {budget}; converged (tolerance 1e-9) RMSE: {conv}"))
     return out
 
 

@@ -18,12 +18,24 @@
 // one pass, the aim of Chronopoulos and Gear 1989, "s-step iterative methods for symmetric linear
 // systems"). The true r.D^-1 r and r.r of the updated r are summed in the same pass and replace
 // the expansion's for a and the next step, so rounding does not accumulate. The last iteration,
-// known converged from the expansion, only adds a p to x. Spot at density, 1 thread: a pass is
+// known converged from the expansion, only adds a p to x, in the clamp's pass (finish). Spot at density, 1 thread: a pass was
 // ~40 ms (faces 32, the seam's gather 5), the first ~60 (p and Ap page-faulted); fit 0.614 ->
 // 0.328 s CPU (area 0.115 s; blub 2.70 -> 1.43 s, area 0.456), same iterations, residuals and
 // RMSE (bench/fit_multigrid.py). The rest: area's pass with the residual and mass (~113 ms),
 // set-up (~15 ms), the clamp (~7 ms). Not storing the interior's Ap (recomputed from p in the next
 // pass, in cache: 2 of the pass's 8 vector streams less) measured slower: 0.315 vs 0.293 s.
+// Then (issue 13 goal 4, second wave) the kernels take two samples per f8, 8-wide under AVX2,
+// and the last step shares the clamp's pass: spot 1 thread, least CPU of 3, fit 0.301 -> 0.272 s
+// (a pass 36.7 -> 31.3 ms = 11.9 ns per sample; the f8 code without AVX2, as two f4: 0.302 s).
+//
+// Why fit stays above 2x area at density (goal 4: not met). Its floor is area's pass in fit mode
+// (the residual and mass written out for all samples, sample_area.cpp) plus the clamp: spot
+// 0.130-0.137 s against area's 0.102 (1.3x), blub 0.51 vs 0.40. That leaves 2x - 1.3x = 0.7x
+// area (~70 ms on spot) for the solve, about two passes, and the RMSE needs four on spot (after
+// 2, 3, 4 iterations: 1.0150, 1.0063, 1.0051) and five on blub (4: 0.72779, 5: 0.72764; the 1e-5
+// tolerance stops there). Nor would an exact solve help the error: fully converged (tolerance
+// 1e-9) spot's RMSE is 1.00533, blub's 0.72759, so on spot the 4th iterate is 2e-4 *below* the
+// L2 optimum in the 8-bit texture metric.
 //
 // Why one grid and no multilevel solver over the mip levels (issue 13 asked for one): the lumped
 // mass is spectrally equivalent to M independently of the lattice spacing (D^-1 M has its spectrum
@@ -358,7 +370,7 @@ MC_HOT void faces_body(SampleContext& ctx, const Step& st, size_t begin, size_t 
   }
 }
 
-// The kernels twice: for AVX2 (an f8 in one register: spot's pass 36 -> XX ms) and for the
+// The kernels twice: for AVX2 (an f8 in one register: spot's pass 36.7 -> 31.3 ms) and for the
 // baseline ISA (f8 as two f4). The same operations per lane, so the same results; no FMA.
 #if defined(__x86_64__) || defined(__i386__)
 #define MC_AVX2 __attribute__((target("avx2")))
