@@ -35,7 +35,11 @@
 // 2, 3, 4 iterations: 1.0150, 1.0063, 1.0051) and five on blub (4: 0.72779, 5: 0.72764; the 1e-5
 // tolerance stops there). Nor would an exact solve help the error: fully converged (tolerance
 // 1e-9) spot's RMSE is 1.00533, blub's 0.72759, so on spot the 4th iterate is 2e-4 *below* the
-// L2 optimum in the 8-bit texture metric.
+// L2 optimum in the 8-bit texture metric. Tried and not kept: p and Ap with 3 floats per
+// interior sample where every source's alpha is one constant (the clamp fixes alpha then, so CG
+// need not carry it: a quarter of p's and Ap's bytes): the same colors bit for bit, but the f8
+// built from 6 floats and stored back as two overlapping f4 cost more than the bytes saved: spot
+// fit 0.272 -> 0.360 s CPU, 2,043M -> 2,363M instructions for sample().
 //
 // Why one grid and no multilevel solver over the mip levels (issue 13 asked for one): the lumped
 // mass is spectrally equivalent to M independently of the lattice spacing (D^-1 M has its spectrum
