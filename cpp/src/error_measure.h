@@ -25,7 +25,10 @@ inline void to_code8(const float* rgba, float out[3]) {
 // linear_to_srgb x 255 through a 4096-interval table with linear interpolation (the error-target
 // estimate converts every texel at every level; std::pow there cost more than the lattice work).
 // Its largest deviation from the exact curve is below 0.05 on the 0..255 scale.
-inline float srgb8_fast(float v) {
+// srgb8_table() is the table (4098 entries, 255 x linear_to_srgb(i / 4096)); srgb8_lookup reads
+// it, for loops that fetch the table once (the function-local static's guard, tested on every
+// call, was 2% of the estimate on spot).
+inline const float* srgb8_table() {
   struct Table {
     float t[4098];
     Table() {
@@ -33,24 +36,33 @@ inline float srgb8_fast(float v) {
     }
   };
   static const Table table;
+  return table.t;
+}
+inline float srgb8_lookup(const float* table, float v) {
   if (!(v > 0)) return 0;
   if (v >= 1) return 255.0f;
   const float x = v * 4096.0f;
   const int i = int(x);
-  return table.t[i] + (x - float(i)) * (table.t[i + 1] - table.t[i]);
+  return table[i] + (x - float(i)) * (table[i + 1] - table[i]);
 }
+inline float srgb8_fast(float v) { return srgb8_lookup(srgb8_table(), v); }
 
 // Squared difference summed over RGB between a source texel already on the 8-bit sRGB scale and
-// a linear premultiplied RGBA value (the estimate's version of ErrorSum::add).
-inline double srgb_error(const float* source_srgb8, const float* rgba) {
+// a linear premultiplied RGBA value (the estimate's version of ErrorSum::add), `table` being
+// srgb8_table().
+inline double srgb_error(const float* table, const float* source_srgb8, const float* rgba) {
   const float a = rgba[3];
   double sum = 0;
   for (int c = 0; c < 3; ++c) {
-    const float straight = a > 1e-6f ? rgba[c] / a : 0.0f;
-    const double d = double(source_srgb8[c]) - srgb8_fast(std::clamp(straight, 0.0f, 1.0f));
+    // x / 1 is x exactly: an opaque value skips the division.
+    const float straight = a == 1.0f ? rgba[c] : a > 1e-6f ? rgba[c] / a : 0.0f;
+    const double d = double(source_srgb8[c]) - srgb8_lookup(table, std::clamp(straight, 0.0f, 1.0f));
     sum += d * d;
   }
   return sum;
+}
+inline double srgb_error(const float* source_srgb8, const float* rgba) {
+  return srgb_error(srgb8_table(), source_srgb8, rgba);
 }
 
 // The same on the code scale (non-color data: a tangent normal map's decoded object-space codes,

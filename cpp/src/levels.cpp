@@ -11,6 +11,7 @@
 // Shoham & Gersho 1988; coordinate descent over neighbours, Besag 1986).
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <string>
 
 #include "error_measure.h"
@@ -146,41 +147,204 @@ void edge_face_point(uint32_t size, uint32_t k, float t, float* x, float* y) {
   }
 }
 
-uint64_t edge_slot(uint32_t size, uint32_t S, uint32_t k, uint32_t pos) {
-  uint32_t i, j;
-  edge_lattice_ij(size, S, k, pos, &i, &j);
-  return slot_index(size, S, i, j);
-}
-
-// Working memory of face_curve, reused from face to face by one worker (a fresh vector per face
-// and level cost about a tenth of the estimate on spot).
-struct CurveScratch {
-  // A texel's cell at the current level: slots, weights, the interpolated value and its error.
+// What one level of face_curve visits on a face, whatever its texture: each read point's cell
+// (its slots and weights), the slots the level taps (the cells' corners in first-use order, then
+// the rest of each edge's slots), each edge's slots, and per edge k and coarser level e the
+// cells a coarse edge changes with what changes in each (Move). Judged faces of one size share
+// theirs (the same points on every face: JudgedPlans, built once per choose_levels); a face of
+// texels builds its own per level (build_plan).
+struct LevelPlan {
   struct Cell {
     uint32_t t;
     int m;
     uint32_t s[4];
     float w[4];
-    float value[4];
-    float error;
   };
-  // A slot strictly inside face edge k (255: none) and its position along the edge.
-  struct SlotEdge {
-    uint8_t edge;
-    uint32_t pos;
+  // A weighted corner strictly inside edge k off the coarse positions: its slot blends into the
+  // coarse slots s0 and s1 around it at fraction tt.
+  struct Move {
+    uint32_t corner, s0, s1;
+    float tt;
   };
+  // A cell with moves [first, first + count) of `moves`.
+  struct Moved {
+    uint32_t cell, first, count;
+  };
+  std::vector<Cell> cells;
+  std::vector<uint32_t> slots, slot_i, slot_j;
+  std::vector<uint32_t> edge_slots[4];  // slot at position p along edge k
+  std::vector<uint32_t> edge_cells[4];  // cells with a weighted corner strictly inside edge k
+  std::vector<Moved> moved[4][kEdgeLevels];  // [k][r - e - 1]
+  std::vector<Move> moves[4][kEdgeLevels];
+};
+
+// Slot marks that need no clearing: slot s is marked where stamp[s] == generation (a counter
+// that only increases; a wrap clears them).
+struct SlotMarks {
+  std::vector<uint32_t> stamp;
+  uint32_t generation = 0;
+  void start(uint64_t slots) {
+    if (generation == UINT32_MAX) std::fill(stamp.begin(), stamp.end(), 0u), generation = 0;
+    ++generation;
+    if (stamp.size() < slots) stamp.resize(slots, 0);
+  }
+  bool test_and_mark(uint32_t s) {
+    if (stamp[s] == generation) return true;
+    stamp[s] = generation;
+    return false;
+  }
+};
+
+// Fills `plan` for level r of a face of `size` corners read at the n points pos (face
+// coordinates, x y interleaved), visiting every step-th point. `marks` and `slot_edge` are
+// working memory (lattice-sized).
+void build_plan(uint32_t size, int r, const float* pos, size_t n, size_t step, LevelPlan& plan, SlotMarks& marks,
+                std::vector<std::pair<uint8_t, uint32_t>>& slot_edge) {
+  const uint32_t S = level_segments(r);
+  const uint64_t slots = slot_count(size, S);
+  marks.start(slots);
+  if (slot_edge.size() < slots) slot_edge.resize(slots);
+  plan.cells.clear(), plan.slots.clear(), plan.slot_i.clear(), plan.slot_j.clear();
+  for (uint32_t k = 0; k < size; ++k) plan.edge_cells[k].clear();
+  auto use = [&](uint32_t i, uint32_t j, uint32_t s) {
+    plan.slots.push_back(s), plan.slot_i.push_back(i), plan.slot_j.push_back(j);
+  };
+  for (size_t t = 0; t < n; t += step) {
+    LevelPlan::Cell cell;
+    uint32_t ci[4], cj[4];
+    cell.t = uint32_t(t);
+    cell.m = cell_weights(size, S, pos[2 * t], pos[2 * t + 1], ci, cj, cell.w);
+    for (int k = 0; k < cell.m; ++k) {
+      const uint32_t s = uint32_t(slot_index(size, S, ci[k], cj[k]));
+      cell.s[k] = s;
+      if (marks.test_and_mark(s)) continue;
+      use(ci[k], cj[k], s);
+      // Edge k of a slot strictly inside a face edge (255: none; corners never move with an
+      // edge's level) and its position along it.
+      uint32_t edge, p = 0;
+      slot_edge[s] = {uint8_t(boundary_position(size, S, ci[k], cj[k], &edge, &p) && p != 0 ? edge : 255), p};
+    }
+    unsigned touch = 0;
+    for (int k = 0; k < cell.m; ++k) {
+      const uint8_t edge = slot_edge[cell.s[k]].first;
+      if (edge != 255 && cell.w[k] > 0) touch |= 1u << edge;
+    }
+    for (uint32_t k = 0; touch && k < size; ++k)
+      if (touch >> k & 1) plan.edge_cells[k].push_back(uint32_t(plan.cells.size()));
+    plan.cells.push_back(cell);
+  }
+  // Edge slots no cell uses are still needed as the ends of coarse-edge blends (at r = 0 there
+  // are only corners, all used).
+  for (uint32_t k = 0; k < size; ++k) {
+    std::vector<uint32_t>& along = plan.edge_slots[k];
+    along.resize(S + 1);
+    for (uint32_t p = 0; p <= S; ++p) {
+      uint32_t i, j;
+      edge_lattice_ij(size, S, k, p, &i, &j);
+      const uint32_t s = uint32_t(slot_index(size, S, i, j));
+      along[p] = s;
+      if (r > 0 && !marks.test_and_mark(s)) use(i, j, s);
+    }
+  }
+  // Edge k at level e < r: its slots strictly between the coarse positions (multiples of
+  // q = 2^(r - e)) become blends of the slots at them. Only cells with a weighted corner there
+  // change (a corner of zero weight changes nothing).
+  for (uint32_t k = 0; k < size; ++k)
+    for (int d = 0; d < kEdgeLevels; ++d) plan.moved[k][d].clear(), plan.moves[k][d].clear();
+  for (uint32_t k = 0; k < size && r > 0; ++k)
+    for (int el = std::max(0, r - kEdgeLevels); el < r; ++el) {
+      const int d = r - el - 1;
+      const uint32_t q = 1u << (r - el);
+      std::vector<LevelPlan::Moved>& moved = plan.moved[k][d];
+      std::vector<LevelPlan::Move>& moves = plan.moves[k][d];
+      for (const uint32_t ic : plan.edge_cells[k]) {
+        const LevelPlan::Cell& cell = plan.cells[ic];
+        const uint32_t first = uint32_t(moves.size());
+        for (int kk = 0; kk < cell.m; ++kk) {
+          const auto [edge, p] = slot_edge[cell.s[kk]];
+          if (edge != k || p % q == 0 || !(cell.w[kk] > 0)) continue;
+          const uint32_t lo = p / q * q;
+          moves.push_back({uint32_t(kk), plan.edge_slots[k][lo], plan.edge_slots[k][lo + q], float(p - lo) / float(q)});
+        }
+        if (moves.size() > first) moved.push_back({uint32_t(ic), first, uint32_t(moves.size()) - first});
+      }
+    }
+}
+
+// The face coordinates (x y interleaved) of the kJudgedGrid^2 points a face of few texel
+// centres is judged on: an area-uniform grid (quads: cell centres; triangles: the centroids of
+// the N^2 sub-triangles, N(N+1)/2 up and N(N-1)/2 down).
+void judged_points(uint32_t size, std::vector<float>& pos) {
+  pos.clear();
+  constexpr float N = float(kJudgedGrid);
+  auto add = [&](float x, float y) { pos.push_back(x), pos.push_back(y); };
+  for (int j = 0; j < kJudgedGrid; ++j)
+    for (int i = 0; i < kJudgedGrid; ++i) {
+      if (size == 4) {
+        add((float(i) + 0.5f) / N, (float(j) + 0.5f) / N);
+        continue;
+      }
+      if (i + j < kJudgedGrid) add((float(i) + 1.0f / 3) / N, (float(j) + 1.0f / 3) / N);
+      if (i + j < kJudgedGrid - 1) add((float(i) + 2.0f / 3) / N, (float(j) + 2.0f / 3) / N);
+    }
+}
+
+// The plans of judged faces (triangles and quads, every level up to their cap), built once
+// per choose_levels and shared by its workers (read only).
+struct JudgedPlans {
+  std::vector<float> pos[2];  // judged_points, triangles then quads
+  std::vector<LevelPlan> levels[2];
+  JudgedPlans() {
+    SlotMarks marks;
+    std::vector<std::pair<uint8_t, uint32_t>> slot_edge;
+    for (uint32_t size = 3; size <= 4; ++size) {
+      std::vector<float>& p = pos[size - 3];
+      judged_points(size, p);
+      const size_t n = p.size() / 2;
+      // face_curve's cap for a face judged on n points (fewer covered texels than n).
+      const int top = std::min(kMaxLevel, int(std::ceil(0.5 * std::log2(2.0 * double(n)))) + 1);
+      levels[size - 3].resize(size_t(top) + 1);
+      for (int r = 0; r <= top; ++r) {
+        const uint32_t S = level_segments(r);
+        const size_t step = std::max<size_t>(1, n / (kTexelsPerCell * size_t(S) * S));
+        build_plan(size, r, p.data(), n, step, levels[size - 3][size_t(r)], marks, slot_edge);
+      }
+    }
+  }
+  // Level r's plan for faces of `size`, or null where none was built.
+  const LevelPlan* plan(uint32_t size, int r) const {
+    const std::vector<LevelPlan>& l = levels[size - 3];
+    return size_t(r) < l.size() ? &l[size_t(r)] : nullptr;
+  }
+};
+
+// Working memory of face_curve, reused from face to face by one worker (a fresh vector per face
+// and level cost about a tenth of the estimate on spot). The per-slot arrays only grow, and a
+// level touches only the slots its plan uses (a full reset was O(slots), up to 8 slots per
+// texel on a face's top level).
+struct CurveScratch {
   // The face's seam edges: the other face and its edge, and whether it runs the same way.
   struct SeamSide {
     uint32_t k, g, kg;
     bool same;
   };
+  // One level's point taps (tap[4 s ..] of slot s, where marked). A level's lattice points at
+  // even (i, j) are the previous level's (i / 2, j / 2) at the same float face coordinates
+  // (i / S is exact as 2i / 2S), so their taps are copied from it.
+  struct Taps {
+    SlotMarks marks;
+    std::vector<float> tap;
+  };
   std::vector<float> pos, lin, srgb;
-  std::vector<Cell> cells;
+  std::vector<uint8_t> encoded;  // srgb[3 t ..] computed (on first use: a face that stops at
+                                 // r = 0 reads one point in n / 16 there)
+  LevelPlan plan;                // a face of texels' plan of the current level
+  SlotMarks plan_marks;
+  std::vector<std::pair<uint8_t, uint32_t>> slot_edge;
+  Taps taps[2];                  // levels r (taps[r & 1]) and r - 1
   std::vector<float> val, num, den, share;
-  std::vector<uint8_t> used;
-  std::vector<SlotEdge> slot_edge;
+  std::vector<float> value, error;  // per plan cell: the interpolated value and its error
   std::vector<SeamSide> seams;
-  std::vector<uint32_t> edge_cells[4];  // cells with a weighted corner strictly inside edge k
 };
 
 // Squared error per covered texel (8-bit scale, summed over RGB) below which a level always
@@ -211,7 +375,8 @@ double represented_error(const SampleOptions& o) {
 // level of its faces) replaces the edge's slots by the linear blend of the slots at the coarse
 // positions; what that adds is measured per edge, on the texels of the cells touching it. Levels
 // are measured upwards and stop at the first whose error is below `represented` per texel.
-FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi, double represented, CurveScratch& sc) {
+FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi, double represented,
+                     const JudgedPlans& judged_plans, CurveScratch& sc) {
   const Image& image = images[mesh.face_image[f]];
   FaceCurve out;
   out.hi = hi;
@@ -223,64 +388,72 @@ FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi, do
   std::vector<float>& pos = sc.pos;
   std::vector<float>& lin = sc.lin;
   std::vector<float>& srgb = sc.srgb;
-  pos.clear(), lin.clear(), srgb.clear();
-  // One point of the estimate: its face coordinates, its value (decoded for a normal map) and the
-  // value on the error's scale.
+  pos.clear(), lin.clear();
+  // One point of the estimate: its face coordinates and its value (decoded for a normal map).
+  // Its value on the error's scale is computed where a level first reads it (encode).
   auto add_point = [&](float x, float y, float* t) {
     if (normal_map) decode_tangent_normal(tangents, x, y, t);
     pos.push_back(x), pos.push_back(y);
     for (int c = 0; c < 4; ++c) lin.push_back(t[c]);
-    // The same table as the estimate's values, so flat content estimates exactly 0.
-    const float a = t[3];
-    if (normal_map) {
-      float code[3];
-      to_code8(t, code);
-      for (int c = 0; c < 3; ++c) srgb.push_back(code[c]);
-    } else {
-      for (int c = 0; c < 3; ++c) srgb.push_back(srgb8_fast(std::clamp(a > 1e-6f ? t[c] / a : 0.0f, 0.0f, 1.0f)));
-    }
   };
   const uint64_t stride = for_each_covered_texel(mesh, f, image, [&](int tx, int ty, double x, double y) {
     const float* p = &image.texels[(size_t(ty) * image.width + tx) * 4];
     float t[4] = {p[0], p[1], p[2], p[3]};
     add_point(float(x), float(y), t);
   }, kEstimateTexels, kEstimateTexels);
-  auto texel_error = [normal_map](const float* source, const float* rgba) {
-    return normal_map ? code_error(source, rgba) : srgb_error(source, rgba);
+  const float* table = srgb8_table();
+  auto texel_error = [normal_map, table](const float* source, const float* rgba) {
+    return normal_map ? code_error(source, rgba) : srgb_error(table, source, rgba);
   };
   size_t n = pos.size() / 2;
   double w = double(stride) * double(stride);
   out.texels = w * double(n);
   glm::vec2 c[4];
   const TexelFrame frame = face_texel_corners(mesh, f, image, c);
+  // Every point the estimate taps lies in the corners' bounding box: inside the image, the taps
+  // take fetch_inside (the same values as fetch_bilinear, without its wrap and clip tests).
+  glm::vec2 lo = c[0], hi_corner = c[0];
+  for (uint32_t k = 1; k < size; ++k) lo = glm::min(lo, c[k]), hi_corner = glm::max(hi_corner, c[k]);
+  const bool inside = face_inside(image, frame, lo.x, lo.y, hi_corner.x, hi_corner.y);
+  const int64_t origin = frame.y0 * image.width + frame.x0;
+  auto fetch = [&](glm::vec2 q, float* dst) {
+    if (inside) fetch_inside(image.texels, image.width, origin, q.x, q.y, dst);
+    else fetch_bilinear(image, frame, q.x, q.y, dst);
+  };
   // A face of few texel centres is judged between them (kJudgedTexels): the filtered texture
   // (wrap, clip, interpolation as the samplers read it) at an area-uniform grid of points, each
   // standing for an equal share of the face's texels. `quadrature` counts the points that stand
   // for the area integral below.
   double quadrature = out.texels;
-  if (n > 0 && out.texels < kJudgedTexels) {
-    pos.clear(), lin.clear(), srgb.clear();
-    auto judge = [&](float x, float y) {
-      float t[4];
-      const glm::vec2 q = face_point(c, size, x, y);
-      fetch_bilinear(image, frame, q.x, q.y, t);
-      add_point(x, y, t);
-    };
-    constexpr float N = float(kJudgedGrid);
-    for (int j = 0; j < kJudgedGrid; ++j)
-      for (int i = 0; i < kJudgedGrid; ++i) {
-        if (size == 4) {
-          judge((float(i) + 0.5f) / N, (float(j) + 0.5f) / N);
-          continue;
-        }
-        // The centroids of the triangle's N^2 sub-triangles (N(N+1)/2 up, N(N-1)/2 down).
-        if (i + j < kJudgedGrid) judge((float(i) + 1.0f / 3) / N, (float(j) + 1.0f / 3) / N);
-        if (i + j < kJudgedGrid - 1) judge((float(i) + 2.0f / 3) / N, (float(j) + 2.0f / 3) / N);
-      }
-    n = pos.size() / 2;
+  const bool judged = n > 0 && out.texels < kJudgedTexels;
+  if (judged) {
+    const std::vector<float>& points = judged_plans.pos[size - 3];
+    n = points.size() / 2;
+    pos.assign(points.begin(), points.end());
+    lin.resize(4 * n);
+    for (size_t t = 0; t < n; ++t) {
+      float* v = &lin[4 * t];
+      fetch(face_point(c, size, points[2 * t], points[2 * t + 1]), v);
+      if (normal_map) decode_tangent_normal(tangents, points[2 * t], points[2 * t + 1], v);
+    }
     w = out.texels / double(n);
     quadrature = double(n);
   }
+  srgb.resize(3 * n);
+  sc.encoded.assign(n, 0);
+  // Point t's value on the error's scale (the same table as the estimate's values, so flat
+  // content estimates exactly 0).
+  auto encode = [&](size_t t) {
+    const float* v = &lin[4 * t];
+    float* d = &srgb[3 * t];
+    if (normal_map) {
+      to_code8(v, d);
+    } else {
+      const float a = v[3];
+      for (int ch = 0; ch < 3; ++ch) d[ch] = srgb8_lookup(table, std::clamp(a > 1e-6f ? v[ch] / a : 0.0f, 0.0f, 1.0f));
+    }
+    sc.encoded[t] = 1;
+  };
   // Past about two lattice cells per covered texel (or judged point) the reconstruction gains
   // nothing the estimate could see, and each level costs 4x the previous one.
   if (out.texels > 0) hi = std::min(hi, int(std::ceil(0.5 * std::log2(2.0 * std::max(out.texels, quadrature)))) + 1);
@@ -297,17 +470,13 @@ FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi, do
   }
   auto tap = [&](uint32_t i, uint32_t j, uint32_t S, float* dst) {
     const float x = float(i) / float(S), y = float(j) / float(S);
-    const glm::vec2 q = face_point(c, size, x, y);
-    fetch_bilinear(image, frame, q.x, q.y, dst);
+    fetch(face_point(c, size, x, y), dst);
     if (normal_map) decode_tangent_normal(tangents, x, y, dst);
   };
-  std::vector<CurveScratch::Cell>& cells = sc.cells;
   std::vector<float>& val = sc.val;
   std::vector<float>& num = sc.num;
   std::vector<float>& den = sc.den;
   std::vector<float>& share = sc.share;
-  std::vector<uint8_t>& used = sc.used;
-  std::vector<CurveScratch::SlotEdge>& slot_edge = sc.slot_edge;
   std::vector<CurveScratch::SeamSide>& seams = sc.seams;
   seams.clear();
   for (uint32_t k = 0; k < size; ++k) {
@@ -336,43 +505,37 @@ FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi, do
     // stays near min(texels, 16 x cells) instead of texels x levels.
     const size_t step = std::max<size_t>(1, n / (kTexelsPerCell * size_t(S) * S));
     const double wr = w * double(step);
-    val.assign(4 * slots, 0.0f);
-    share.assign(slots, 1.0f);  // this face's share of the residual average at each slot
-    num.assign(4 * slots, 0.0f);
-    den.assign(slots, 0.0f);
-    used.assign(slots, 0);
-    slot_edge.resize(slots);
-    // Pass 1: each texel's cell (kept for the passes below), then point taps at the slots used.
-    cells.clear();
-    for (size_t t = 0; t < n; t += step) {
-      CurveScratch::Cell cell;
-      uint32_t ci[4], cj[4];
-      cell.t = uint32_t(t);
-      cell.m = cell_weights(size, S, pos[2 * t], pos[2 * t + 1], ci, cj, cell.w);
-      for (int k = 0; k < cell.m; ++k) {
-        const uint32_t s = uint32_t(slot_index(size, S, ci[k], cj[k]));
-        cell.s[k] = s;
-        if (!used[s]) {
-          used[s] = 1;
-          // Edge k of a slot strictly inside a face edge (corners never move with an edge's level).
-          uint32_t edge, p = 0;
-          slot_edge[s].edge = uint8_t(boundary_position(size, S, ci[k], cj[k], &edge, &p) && p != 0 ? edge : 255);
-          slot_edge[s].pos = p;
-          tap(ci[k], cj[k], S, &val[4 * s]);
+    const LevelPlan* plan = judged ? judged_plans.plan(size, r) : nullptr;
+    if (!plan) {
+      build_plan(size, r, pos.data(), n, step, sc.plan, sc.plan_marks, sc.slot_edge);
+      plan = &sc.plan;
+    }
+    const std::vector<LevelPlan::Cell>& cells = plan->cells;
+    CurveScratch::Taps& now = sc.taps[r & 1];
+    const CurveScratch::Taps& before = sc.taps[(r + 1) & 1];
+    now.marks.start(slots);
+    if (now.tap.size() < 4 * slots) now.tap.resize(4 * slots);
+    if (den.size() < slots) val.resize(4 * slots), num.resize(4 * slots), den.resize(slots), share.resize(slots);
+    // Point taps at the slots the level uses (the previous level's where it has them), and empty
+    // residual sums (share 1: this face's share of the residual average).
+    for (size_t u = 0; u < plan->slots.size(); ++u) {
+      const uint32_t s = plan->slots[u], i = plan->slot_i[u], j = plan->slot_j[u];
+      now.marks.stamp[s] = now.marks.generation;
+      float* t = &now.tap[4 * s];
+      bool copied = false;
+      if (r > 0 && ((i | j) & 1) == 0) {
+        const uint64_t ps = slot_index(size, S / 2, i / 2, j / 2);
+        if (before.marks.stamp[ps] == before.marks.generation) {
+          std::memcpy(t, &before.tap[4 * ps], 4 * sizeof(float));
+          copied = true;
         }
       }
-      cells.push_back(cell);
+      if (!copied) tap(i, j, S, t);
+      std::memcpy(&val[4 * s], t, 4 * sizeof(float));
+      for (int ch = 0; ch < 4; ++ch) num[4 * s + ch] = 0.0f;
+      den[s] = 0.0f;
+      share[s] = 1.0f;
     }
-    // Edge slots no texel's cell uses are still needed as the ends of coarse-edge blends.
-    for (uint32_t k = 0; k < size && r > 0; ++k)
-      for (uint32_t p = 0; p <= S; ++p) {
-        uint32_t i, j;
-        edge_lattice_ij(size, S, k, p, &i, &j);
-        const uint64_t slot = slot_index(size, S, i, j);
-        if (used[slot]) continue;
-        used[slot] = 1;
-        tap(i, j, S, &val[4 * slot]);
-      }
     // Seams: a sample on an edge whose other face maps it elsewhere in UV holds the average of
     // the taps there and here (sample_point), so the estimate averages in the other side's tap.
     for (const CurveScratch::SeamSide& side : seams) {
@@ -394,19 +557,20 @@ FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi, do
           edge_face_point(sg, side.kg, float(t), &gx, &gy);
           decode_tangent_normal(other_frame, gx, gy, v);
         }
-        const uint64_t slot = edge_slot(size, S, side.k, p);
+        const uint32_t slot = plan->edge_slots[side.k][p];
         float* dst = &val[4 * slot];
         for (int ch = 0; ch < 4; ++ch) dst[ch] = 0.5f * (dst[ch] + v[ch]);
         share[slot] = 0.5f;
       }
     }
     // Pass 2: area's residual (what the taps' interpolation misses) averaged into the slots.
-    for (const CurveScratch::Cell& cell : cells) {
-      float interp[4] = {0, 0, 0, 0};
-      for (int k = 0; k < cell.m; ++k)
-        for (int ch = 0; ch < 4; ++ch) interp[ch] += cell.w[k] * val[4 * cell.s[k] + ch];
+    for (const LevelPlan::Cell& cell : cells) {
+      f4 interp = {0, 0, 0, 0};
+      for (int k = 0; k < cell.m; ++k) interp += cell.w[k] * load4(&val[4 * cell.s[k]]);
+      const f4 miss = load4(&lin[4 * cell.t]) - interp;
       for (int k = 0; k < cell.m; ++k) {
-        for (int ch = 0; ch < 4; ++ch) num[4 * cell.s[k] + ch] += cell.w[k] * (lin[4 * cell.t + ch] - interp[ch]);
+        float* acc = &num[4 * cell.s[k]];
+        store4(acc, load4(acc) + cell.w[k] * miss);
         den[cell.s[k]] += cell.w[k];
       }
     }
@@ -415,55 +579,45 @@ FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi, do
     // area sampler (integrating the bilinear texture) does not. Measured on spot at uniform
     // r = 5 (about 6 cells per texel): 0.67 estimated without this, 1.09 measured.
     const float coverage = float(std::min(1.0, quadrature / (double(S) * S)));
-    for (uint64_t s = 0; s < slots; ++s)
+    for (const uint32_t s : plan->slots)
       if (den[s] > 0)
         for (int ch = 0; ch < 4; ++ch)
           val[4 * s + ch] = std::clamp(val[4 * s + ch] + coverage * share[s] * num[4 * s + ch] / den[s], 0.0f, 1.0f);
-    // Pass 3: the error at every texel; the cells with a weighted corner inside edge k are listed
-    // for what follows.
+    // Pass 3: the error at every texel.
+    sc.value.resize(4 * cells.size()), sc.error.resize(cells.size());
     double sum = 0;
-    for (uint32_t k = 0; k < size; ++k) sc.edge_cells[k].clear();
     for (size_t ic = 0; ic < cells.size(); ++ic) {
-      CurveScratch::Cell& cell = cells[ic];
-      float e[4] = {0, 0, 0, 0};
-      unsigned touch = 0;
-      for (int k = 0; k < cell.m; ++k) {
-        for (int ch = 0; ch < 4; ++ch) e[ch] += cell.w[k] * val[4 * cell.s[k] + ch];
-        const uint8_t edge = slot_edge[cell.s[k]].edge;
-        if (edge != 255 && cell.w[k] > 0) touch |= 1u << edge;
-      }
-      for (int ch = 0; ch < 4; ++ch) cell.value[ch] = e[ch];
-      cell.error = float(texel_error(&srgb[3 * cell.t], e));
-      sum += cell.error;
-      for (uint32_t k = 0; touch && k < size; ++k)
-        if (touch >> k & 1) sc.edge_cells[k].push_back(uint32_t(ic));
+      const LevelPlan::Cell& cell = cells[ic];
+      f4 e = {0, 0, 0, 0};
+      for (int k = 0; k < cell.m; ++k) e += cell.w[k] * load4(&val[4 * cell.s[k]]);
+      float* value = &sc.value[4 * ic];
+      store4(value, e);
+      if (!sc.encoded[cell.t]) encode(cell.t);
+      const float error = float(texel_error(&srgb[3 * cell.t], value));
+      sc.error[ic] = error;
+      sum += error;
     }
     out.error[r] = wr * sum;
-    // Edge k at level e < r: its slots strictly between the coarse positions (multiples of
-    // q = 2^(r - e)) become blends of the slots at them. Only texels of cells touching k change
-    // (a corner of zero weight changes nothing, so only weighted corners are visited).
+    // Edge k at level e < r (LevelPlan::moves): what the blends add at the cells they change.
     for (uint32_t k = 0; k < size && r > 0; ++k)
       for (int el = std::max(0, r - kEdgeLevels); el < r; ++el) {
-        const uint32_t q = 1u << (r - el);
+        const int d = r - el - 1;
+        const LevelPlan::Move* moves = plan->moves[k][d].data();
         double extra = 0;
-        for (const uint32_t ic : sc.edge_cells[k]) {
-          const CurveScratch::Cell& cell = cells[ic];
-          float a[4] = {cell.value[0], cell.value[1], cell.value[2], cell.value[3]};
-          bool moved = false;
-          for (int kk = 0; kk < cell.m; ++kk) {
-            const CurveScratch::SlotEdge se = slot_edge[cell.s[kk]];
-            if (se.edge != k || se.pos % q == 0 || !(cell.w[kk] > 0)) continue;
-            const uint32_t p = se.pos, lo = p / q * q;
-            const float tt = float(p - lo) / float(q);
-            const float* v0 = &val[4 * edge_slot(size, S, k, lo)];
-            const float* v1 = &val[4 * edge_slot(size, S, k, lo + q)];
-            const float* v = &val[4 * cell.s[kk]];
-            for (int ch = 0; ch < 4; ++ch) a[ch] += cell.w[kk] * ((1 - tt) * v0[ch] + tt * v1[ch] - v[ch]);
-            moved = true;
+        for (const LevelPlan::Moved& m : plan->moved[k][d]) {
+          const LevelPlan::Cell& cell = cells[m.cell];
+          f4 a = load4(&sc.value[4 * m.cell]);
+          for (uint32_t i = m.first; i < m.first + m.count; ++i) {
+            const LevelPlan::Move& mv = moves[i];
+            const f4 v0 = load4(&val[4 * mv.s0]), v1 = load4(&val[4 * mv.s1]);
+            const f4 v = load4(&val[4 * cell.s[mv.corner]]);
+            a += cell.w[mv.corner] * ((1 - mv.tt) * v0 + mv.tt * v1 - v);
           }
-          if (moved) extra += texel_error(&srgb[3 * cell.t], a) - cell.error;
+          float blended[4];
+          store4(blended, a);
+          extra += texel_error(&srgb[3 * cell.t], blended) - sc.error[m.cell];
         }
-        edge_extra[(size_t(r) * kEdgeLevels + (r - el - 1)) * size + k] = std::max(0.0, wr * extra);
+        edge_extra[(size_t(r) * kEdgeLevels + d) * size + k] = std::max(0.0, wr * extra);
       }
     if (out.error[r] <= represented * out.texels) break;
   }
@@ -624,12 +778,14 @@ void choose_levels_with_progress(const Mesh& mesh, const Image* images, size_t i
   progress.check();
   // Each face's curve depends on that face only, so the chunking does not change the result.
   std::vector<FaceCurve> curves(F);
-  parallel_for(F, 8, o.threads, [&](size_t begin, size_t end) {
+  const JudgedPlans judged_plans;
+  // Chunks of 64 faces: the scratch (and its lattice-sized arrays) is made once per chunk.
+  parallel_for(F, 64, o.threads, [&](size_t begin, size_t end) {
     CurveScratch scratch;
     const double represented = represented_error(o);
     for (size_t f = begin; f < end && !progress.cancelled(); ++f) {
       const Image& image = images[mesh.face_image[f]];
-      curves[f] = face_curve(mesh, f, images, density_level(mesh, f, image, o), represented, scratch);
+      curves[f] = face_curve(mesh, f, images, density_level(mesh, f, image, o), represented, judged_plans, scratch);
     }
   }, &progress);
   progress.check();
