@@ -171,7 +171,10 @@ struct LevelPlan {
     uint32_t cell, first, count;
   };
   std::vector<Cell> cells;
-  std::vector<uint32_t> slots, slot_i, slot_j;
+  struct Slot {
+    uint32_t s, i, j;
+  };
+  std::vector<Slot> slots;
   std::vector<uint32_t> edge_slots[4];  // slot at position p along edge k
   std::vector<uint32_t> edge_cells[4];  // cells with a weighted corner strictly inside edge k
   std::vector<Moved> moved[4][kEdgeLevels];  // [k][r - e - 1]
@@ -204,34 +207,33 @@ void build_plan(uint32_t size, int r, const float* pos, size_t n, size_t step, L
   const uint64_t slots = slot_count(size, S);
   marks.start(slots);
   if (slot_edge.size() < slots) slot_edge.resize(slots);
-  plan.cells.clear(), plan.slots.clear(), plan.slot_i.clear(), plan.slot_j.clear();
+  const size_t cells = (n + step - 1) / step;
+  plan.cells.resize(cells);
+  plan.slots.clear();
+  plan.slots.reserve(std::min<uint64_t>(slots, 4 * cells + size * (S + 1)));
   for (uint32_t k = 0; k < size; ++k) plan.edge_cells[k].clear();
-  auto use = [&](uint32_t i, uint32_t j, uint32_t s) {
-    plan.slots.push_back(s), plan.slot_i.push_back(i), plan.slot_j.push_back(j);
-  };
-  for (size_t t = 0; t < n; t += step) {
-    LevelPlan::Cell cell;
+  for (size_t ic = 0; ic < cells; ++ic) {
+    LevelPlan::Cell& cell = plan.cells[ic];
+    const size_t t = ic * step;
     uint32_t ci[4], cj[4];
     cell.t = uint32_t(t);
     cell.m = cell_weights(size, S, pos[2 * t], pos[2 * t + 1], ci, cj, cell.w);
+    unsigned touch = 0;
     for (int k = 0; k < cell.m; ++k) {
       const uint32_t s = uint32_t(slot_index(size, S, ci[k], cj[k]));
       cell.s[k] = s;
-      if (marks.test_and_mark(s)) continue;
-      use(ci[k], cj[k], s);
-      // Edge k of a slot strictly inside a face edge (255: none; corners never move with an
-      // edge's level) and its position along it.
-      uint32_t edge, p = 0;
-      slot_edge[s] = {uint8_t(boundary_position(size, S, ci[k], cj[k], &edge, &p) && p != 0 ? edge : 255), p};
-    }
-    unsigned touch = 0;
-    for (int k = 0; k < cell.m; ++k) {
-      const uint8_t edge = slot_edge[cell.s[k]].first;
+      if (!marks.test_and_mark(s)) {
+        plan.slots.push_back({s, ci[k], cj[k]});
+        // Edge k of a slot strictly inside a face edge (255: none; corners never move with an
+        // edge's level) and its position along it.
+        uint32_t edge, p = 0;
+        slot_edge[s] = {uint8_t(boundary_position(size, S, ci[k], cj[k], &edge, &p) && p != 0 ? edge : 255), p};
+      }
+      const uint8_t edge = slot_edge[s].first;
       if (edge != 255 && cell.w[k] > 0) touch |= 1u << edge;
     }
     for (uint32_t k = 0; touch && k < size; ++k)
-      if (touch >> k & 1) plan.edge_cells[k].push_back(uint32_t(plan.cells.size()));
-    plan.cells.push_back(cell);
+      if (touch >> k & 1) plan.edge_cells[k].push_back(uint32_t(ic));
   }
   // Edge slots no cell uses are still needed as the ends of coarse-edge blends (at r = 0 there
   // are only corners, all used).
@@ -243,7 +245,7 @@ void build_plan(uint32_t size, int r, const float* pos, size_t n, size_t step, L
       edge_lattice_ij(size, S, k, p, &i, &j);
       const uint32_t s = uint32_t(slot_index(size, S, i, j));
       along[p] = s;
-      if (r > 0 && !marks.test_and_mark(s)) use(i, j, s);
+      if (r > 0 && !marks.test_and_mark(s)) plan.slots.push_back({s, i, j});
     }
   }
   // Edge k at level e < r: its slots strictly between the coarse positions (multiples of
@@ -317,6 +319,19 @@ struct JudgedPlans {
     return size_t(r) < l.size() ? &l[size_t(r)] : nullptr;
   }
 };
+
+// srgb_error(table, source, rgba) of rgba as one vector: the three divisions by alpha as one
+// vector division (the same IEEE quotients, lane by lane).
+inline double srgb_error4(const float* table, const float* source_srgb8, f4 rgba) {
+  const float a = rgba[3];
+  const f4 straight = a == 1.0f ? rgba : a > 1e-6f ? rgba / a : f4{0, 0, 0, 0};
+  double sum = 0;
+  for (int c = 0; c < 3; ++c) {
+    const double d = double(source_srgb8[c]) - srgb8_lookup(table, std::clamp(float(straight[c]), 0.0f, 1.0f));
+    sum += d * d;
+  }
+  return sum;
+}
 
 // Working memory of face_curve, reused from face to face by one worker (a fresh vector per face
 // and level cost about a tenth of the estimate on spot). The per-slot arrays only grow, and a
@@ -402,8 +417,11 @@ FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi, do
     add_point(float(x), float(y), t);
   }, kEstimateTexels, kEstimateTexels);
   const float* table = srgb8_table();
-  auto texel_error = [normal_map, table](const float* source, const float* rgba) {
-    return normal_map ? code_error(source, rgba) : srgb_error(table, source, rgba);
+  auto texel_error = [normal_map, table](const float* source, f4 rgba) {
+    if (!normal_map) return srgb_error4(table, source, rgba);
+    float v[4];
+    store4(v, rgba);
+    return code_error(source, v);
   };
   size_t n = pos.size() / 2;
   double w = double(stride) * double(stride);
@@ -518,8 +536,8 @@ FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi, do
     if (den.size() < slots) val.resize(4 * slots), num.resize(4 * slots), den.resize(slots), share.resize(slots);
     // Point taps at the slots the level uses (the previous level's where it has them), and empty
     // residual sums (share 1: this face's share of the residual average).
-    for (size_t u = 0; u < plan->slots.size(); ++u) {
-      const uint32_t s = plan->slots[u], i = plan->slot_i[u], j = plan->slot_j[u];
+    for (const LevelPlan::Slot& slot : plan->slots) {
+      const uint32_t s = slot.s, i = slot.i, j = slot.j;
       now.marks.stamp[s] = now.marks.generation;
       float* t = &now.tap[4 * s];
       bool copied = false;
@@ -579,8 +597,8 @@ FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi, do
     // area sampler (integrating the bilinear texture) does not. Measured on spot at uniform
     // r = 5 (about 6 cells per texel): 0.67 estimated without this, 1.09 measured.
     const float coverage = float(std::min(1.0, quadrature / (double(S) * S)));
-    for (const uint32_t s : plan->slots)
-      if (den[s] > 0)
+    for (const LevelPlan::Slot& slot : plan->slots)
+      if (const uint32_t s = slot.s; den[s] > 0)
         for (int ch = 0; ch < 4; ++ch)
           val[4 * s + ch] = std::clamp(val[4 * s + ch] + coverage * share[s] * num[4 * s + ch] / den[s], 0.0f, 1.0f);
     // Pass 3: the error at every texel.
@@ -590,10 +608,9 @@ FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi, do
       const LevelPlan::Cell& cell = cells[ic];
       f4 e = {0, 0, 0, 0};
       for (int k = 0; k < cell.m; ++k) e += cell.w[k] * load4(&val[4 * cell.s[k]]);
-      float* value = &sc.value[4 * ic];
-      store4(value, e);
+      store4(&sc.value[4 * ic], e);
       if (!sc.encoded[cell.t]) encode(cell.t);
-      const float error = float(texel_error(&srgb[3 * cell.t], value));
+      const float error = float(texel_error(&srgb[3 * cell.t], e));
       sc.error[ic] = error;
       sum += error;
     }
@@ -613,9 +630,7 @@ FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi, do
             const f4 v = load4(&val[4 * cell.s[mv.corner]]);
             a += cell.w[mv.corner] * ((1 - mv.tt) * v0 + mv.tt * v1 - v);
           }
-          float blended[4];
-          store4(blended, a);
-          extra += texel_error(&srgb[3 * cell.t], blended) - sc.error[m.cell];
+          extra += texel_error(&srgb[3 * cell.t], a) - sc.error[m.cell];
         }
         edge_extra[(size_t(r) * kEdgeLevels + d) * size + k] = std::max(0.0, wr * extra);
       }
