@@ -232,8 +232,7 @@ void build_plan(uint32_t size, int r, const float* pos, size_t n, size_t step, L
       const uint8_t edge = slot_edge[s].first;
       if (edge != 255 && cell.w[k] > 0) touch |= 1u << edge;
     }
-    for (uint32_t k = 0; touch && k < size; ++k)
-      if (touch >> k & 1) plan.edge_cells[k].push_back(uint32_t(ic));
+    for (; touch; touch &= touch - 1) plan.edge_cells[__builtin_ctz(touch)].push_back(uint32_t(ic));
   }
   // Edge slots no cell uses are still needed as the ends of coarse-edge blends (at r = 0 there
   // are only corners, all used).
@@ -319,6 +318,16 @@ struct JudgedPlans {
     return size_t(r) < l.size() ? &l[size_t(r)] : nullptr;
   }
 };
+
+// std::clamp(v, 0, 1) lane by lane (NaN and -0 pass through, as there).
+inline f4 clamp01(f4 v) {
+  typedef int32_t i4 __attribute__((vector_size(16)));
+  const f4 zero = {0, 0, 0, 0}, one = {1, 1, 1, 1};
+  const i4 below = v < zero, above = one < v;
+  // (Vector casts reinterpret the bits.)
+  const i4 bits = (((i4)v & ~above) | ((i4)one & above)) & ~below;  // zero's bits are 0
+  return (f4)bits;
+}
 
 // srgb_error(table, source, rgba) of rgba as one vector: the three divisions by alpha as one
 // vector division (the same IEEE quotients, lane by lane).
@@ -581,11 +590,18 @@ FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi, do
         share[slot] = 0.5f;
       }
     }
+    // The interpolation of the slots' values at a cell's point (cells have 3 or 4 corners).
+    auto interpolate = [&val](const LevelPlan::Cell& cell) {
+      f4 e = {0, 0, 0, 0};
+      e += cell.w[0] * load4(&val[4 * cell.s[0]]);
+      e += cell.w[1] * load4(&val[4 * cell.s[1]]);
+      e += cell.w[2] * load4(&val[4 * cell.s[2]]);
+      if (cell.m == 4) e += cell.w[3] * load4(&val[4 * cell.s[3]]);
+      return e;
+    };
     // Pass 2: area's residual (what the taps' interpolation misses) averaged into the slots.
     for (const LevelPlan::Cell& cell : cells) {
-      f4 interp = {0, 0, 0, 0};
-      for (int k = 0; k < cell.m; ++k) interp += cell.w[k] * load4(&val[4 * cell.s[k]]);
-      const f4 miss = load4(&lin[4 * cell.t]) - interp;
+      const f4 miss = load4(&lin[4 * cell.t]) - interpolate(cell);
       for (int k = 0; k < cell.m; ++k) {
         float* acc = &num[4 * cell.s[k]];
         store4(acc, load4(acc) + cell.w[k] * miss);
@@ -599,15 +615,13 @@ FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi, do
     const float coverage = float(std::min(1.0, quadrature / (double(S) * S)));
     for (const LevelPlan::Slot& slot : plan->slots)
       if (const uint32_t s = slot.s; den[s] > 0)
-        for (int ch = 0; ch < 4; ++ch)
-          val[4 * s + ch] = std::clamp(val[4 * s + ch] + coverage * share[s] * num[4 * s + ch] / den[s], 0.0f, 1.0f);
+        store4(&val[4 * s], clamp01(load4(&val[4 * s]) + coverage * share[s] * load4(&num[4 * s]) / den[s]));
     // Pass 3: the error at every texel.
     sc.value.resize(4 * cells.size()), sc.error.resize(cells.size());
     double sum = 0;
     for (size_t ic = 0; ic < cells.size(); ++ic) {
       const LevelPlan::Cell& cell = cells[ic];
-      f4 e = {0, 0, 0, 0};
-      for (int k = 0; k < cell.m; ++k) e += cell.w[k] * load4(&val[4 * cell.s[k]]);
+      const f4 e = interpolate(cell);
       store4(&sc.value[4 * ic], e);
       if (!sc.encoded[cell.t]) encode(cell.t);
       const float error = float(texel_error(&srgb[3 * cell.t], e));

@@ -64,8 +64,10 @@ uint64_t for_each_covered_texel(const Mesh& mesh, size_t f, const Image& image, 
         if (skip_first_edge && b2 == 0) continue;
         double x, y;
         to_face(b1, b2, &x, &y);
-        const int tx = wrap_texel(int64_t(px), image.width, image.wrap_u);
-        const int ty = wrap_texel(int64_t(py), image.height, image.wrap_v);
+        // Every wrap mode keeps an index inside the image (wrap_texel is a call: 2 per texel).
+        const int64_t ix = int64_t(px), iy = int64_t(py);
+        const int tx = ix >= 0 && ix < image.width ? int(ix) : wrap_texel(ix, image.width, image.wrap_u);
+        const int ty = iy >= 0 && iy < image.height ? int(iy) : wrap_texel(iy, image.height, image.wrap_v);
         if (tx >= 0 && ty >= 0) visit(tx, ty, x, y);  // Clip: no texel outside the image
       }
     }
