@@ -170,7 +170,8 @@ struct LevelPlan {
   struct Moved {
     uint32_t cell, first, count;
   };
-  std::vector<Cell> cells;
+  std::vector<Cell> cells;  // the first cell_count (the vector only grows: no re-initialising)
+  size_t cell_count = 0;
   struct Slot {
     uint32_t s, i, j;
   };
@@ -208,7 +209,8 @@ void build_plan(uint32_t size, int r, const float* pos, size_t n, size_t step, L
   marks.start(slots);
   if (slot_edge.size() < slots) slot_edge.resize(slots);
   const size_t cells = (n + step - 1) / step;
-  plan.cells.resize(cells);
+  if (plan.cells.size() < cells) plan.cells.resize(cells);
+  plan.cell_count = cells;
   plan.slots.clear();
   plan.slots.reserve(std::min<uint64_t>(slots, 4 * cells + size * (S + 1)));
   for (uint32_t k = 0; k < size; ++k) plan.edge_cells[k].clear();
@@ -466,7 +468,7 @@ FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi, do
     w = out.texels / double(n);
     quadrature = double(n);
   }
-  srgb.resize(3 * n);
+  if (srgb.size() < 3 * n) srgb.resize(3 * n);
   sc.encoded.assign(n, 0);
   // Point t's value on the error's scale (the same table as the estimate's values, so flat
   // content estimates exactly 0).
@@ -537,7 +539,8 @@ FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi, do
       build_plan(size, r, pos.data(), n, step, sc.plan, sc.plan_marks, sc.slot_edge);
       plan = &sc.plan;
     }
-    const std::vector<LevelPlan::Cell>& cells = plan->cells;
+    const LevelPlan::Cell* cells = plan->cells.data();
+    const size_t cell_count = plan->cell_count;
     CurveScratch::Taps& now = sc.taps[r & 1];
     const CurveScratch::Taps& before = sc.taps[(r + 1) & 1];
     now.marks.start(slots);
@@ -600,7 +603,8 @@ FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi, do
       return e;
     };
     // Pass 2: area's residual (what the taps' interpolation misses) averaged into the slots.
-    for (const LevelPlan::Cell& cell : cells) {
+    for (size_t ic = 0; ic < cell_count; ++ic) {
+      const LevelPlan::Cell& cell = cells[ic];
       const f4 miss = load4(&lin[4 * cell.t]) - interpolate(cell);
       for (int k = 0; k < cell.m; ++k) {
         float* acc = &num[4 * cell.s[k]];
@@ -617,9 +621,9 @@ FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi, do
       if (const uint32_t s = slot.s; den[s] > 0)
         store4(&val[4 * s], clamp01(load4(&val[4 * s]) + coverage * share[s] * load4(&num[4 * s]) / den[s]));
     // Pass 3: the error at every texel.
-    sc.value.resize(4 * cells.size()), sc.error.resize(cells.size());
+    if (sc.error.size() < cell_count) sc.value.resize(4 * cell_count), sc.error.resize(cell_count);
     double sum = 0;
-    for (size_t ic = 0; ic < cells.size(); ++ic) {
+    for (size_t ic = 0; ic < cell_count; ++ic) {
       const LevelPlan::Cell& cell = cells[ic];
       const f4 e = interpolate(cell);
       store4(&sc.value[4 * ic], e);
