@@ -26,8 +26,8 @@ namespace {
 // integrate_face's residual integrals on a triangle whose footprint lies inside the image
 // (face_inside): the same points, weights and sums as for_each_quadrature_point's triangle walk
 // with fetch_bilinear, in a straight loop per cell (the three slots' values and sums held in
-// locals, each cell's sums added to its slots once). Returns false, doing nothing, for a face
-// that is not inside.
+// locals, each cell's sums added to its slots once). num and den are overwritten (no zero fill
+// needed before). Returns false, doing nothing, for a face that is not inside.
 bool residual_triangle_inside(const Mesh& mesh, size_t f, uint32_t S, const Image& image, const SampleOptions& options,
                               const TexelFrame& frame, const std::vector<QuadPoint>& rule, const float* base,
                               float* num, float* den, double weight_scale) {
@@ -77,31 +77,70 @@ bool residual_triangle_inside(const Mesh& mesh, size_t f, uint32_t S, const Imag
       f4 Bi = load4(bb), Ti = load4(bt);
       f4 accB = zero, accT = zero;  // unweighted sums for B_i and T_i so far
       float dB = 0, dT = 0;
-      for (uint32_t i = 0; i < cells; ++i) {
-        const glm::vec2 corner = row + float(i) * dx;
-        const f4 Bn = load4(bb + 4 * (i + 1));
-        const glm::vec2 pu = corner + up_offset;
-        const f4 vu = fetch_inside4(texels, width, origin, pu.x, pu.y) - third * ((Bi + Bn) + Ti);
-        accB += vu, dB += w1;
-        f4 accBn = vu, accTn = zero, Tn = zero;
-        float dBn = w1, dTn = 0;
-        accT += vu, dT += w1;
-        if (i + 1 < cells) {
-          Tn = load4(bt + 4 * (i + 1));
-          const glm::vec2 pd = corner + down_offset;
-          const f4 vd = fetch_inside4(texels, width, origin, pd.x, pd.y) - third * ((Tn + Ti) + Bn);
-          accTn = vd, dTn = w1;
-          accT += vd, dT += w1;
-          accBn += vd, dBn += w1;
+      // The cells' up and down points four cells at a time (fetch_inside_x4; the points are
+      // corner + offset as before, lanes past the row tap the face's first corner and are not
+      // used). Row j's B slots were written by row j - 1 (its T slots) and are added to; its T
+      // slots are written here first (0 + sum, as the zero fill and the add gave): no fill.
+      const f4 lane = {0, 1, 2, 3};
+      for (uint32_t i0 = 0; i0 < cells; i0 += 4) {
+        const f4 I = float(i0) + lane;
+        const i4 up_valid = float(cells) > I, down_valid = float(cells) > I + 1.0f;
+        const f4 cx = row.x + I * dx.x, cy = row.y + I * dx.y;
+        f4 tu[4], td[4];
+        fetch_inside_x4(texels, width, origin, up_valid ? cx + up_offset.x : t0.x, up_valid ? cy + up_offset.y : t0.y, tu);
+        fetch_inside_x4(texels, width, origin, down_valid ? cx + down_offset.x : t0.x,
+                        down_valid ? cy + down_offset.y : t0.y, td);
+        const uint32_t n = std::min<uint32_t>(4, cells - i0);
+        for (uint32_t k = 0; k < n; ++k) {
+          const uint32_t i = i0 + k;
+          const f4 Bn = load4(bb + 4 * (i + 1));
+          const f4 vu = tu[k] - third * ((Bi + Bn) + Ti);
+          accB += vu, dB += w1;
+          f4 accBn = vu, accTn = zero, Tn = zero;
+          float dBn = w1, dTn = 0;
+          accT += vu, dT += w1;
+          if (i + 1 < cells) {
+            Tn = load4(bt + 4 * (i + 1));
+            const f4 vd = td[k] - third * ((Tn + Ti) + Bn);
+            accTn = vd, dTn = w1;
+            accT += vd, dT += w1;
+            accBn += vd, dBn += w1;
+          }
+          if (j == 0) store4(nb + 4 * i, zero + W * accB), db[i] = 0.0f + dB;
+          else store4(nb + 4 * i, load4(nb + 4 * i) + W * accB), db[i] += dB;
+          store4(nt + 4 * i, zero + W * accT), dt[i] = 0.0f + dT;
+          Bi = Bn, Ti = Tn, accB = accBn, dB = dBn, accT = accTn, dT = dTn;
         }
-        store4(nb + 4 * i, load4(nb + 4 * i) + W * accB), db[i] += dB;
-        store4(nt + 4 * i, load4(nt + 4 * i) + W * accT), dt[i] += dT;
-        Bi = Bn, Ti = Tn, accB = accBn, dB = dBn, accT = accTn, dT = dTn;
       }
-      store4(nb + 4 * cells, load4(nb + 4 * cells) + W * accB), db[cells] += dB;  // the row's last B slot
+      if (j == 0) store4(nb + 4 * cells, zero + W * accB), db[cells] = 0.0f + dB;  // the row's last B slot
+      else store4(nb + 4 * cells, load4(nb + 4 * cells) + W * accB), db[cells] += dB;
     }
     return true;
   }
+  // More points per cell (a cell wider than a texel: the auto policy's coarse faces, ~7 points
+  // per stored sample on spot). What every cell shares is taken out of the cell loop: the
+  // points' hat values and weights (one list, broadcast to vectors), and the weights' sums per
+  // slot (the same sums in the same order for every cell); the points are tapped four at a time
+  // (fetch_inside_x4). Each point's residual and its sums are the same operations in the same
+  // order as before, so the same values (spot at auto, 1 thread: 331 M -> xxx M instructions).
+  std::fill(num, num + 4 * slot_count(3, S), 0.0f);
+  std::fill(den, den + slot_count(3, S), 0.0f);
+  const size_t Q4 = (Q + 3) / 4 * 4;
+  thread_local std::vector<f4> table;  // per point: phi0, phi1, phi2, w0, w1, w2
+  thread_local std::vector<float> ps, pt;
+  table.resize(6 * Q), ps.resize(Q4), pt.resize(Q4);
+  float d[3] = {0, 0, 0};
+  for (size_t q = 0; q < Q; ++q) {
+    const QuadPoint& p = rule[q];
+    const float phi0 = 1 - p.s - p.t, phi1 = p.s, phi2 = p.t;
+    const float wf = float(cell_area * p.w);
+    const float w0 = wf * phi0, w1 = wf * phi1, w2 = wf * phi2;
+    const float v[6] = {phi0, phi1, phi2, w0, w1, w2};
+    for (int k = 0; k < 6; ++k) table[6 * q + k] = f4{v[k], v[k], v[k], v[k]};
+    d[0] += w0, d[1] += w1, d[2] += w2;
+    ps[q] = p.s, pt[q] = p.t;
+  }
+  for (size_t q = Q; q < Q4; ++q) ps[q] = rule[0].s, pt[q] = rule[0].t;  // taps not used: a point of the cell
   for (uint32_t j = 0; j < S; ++j) {
     const uint64_t row = slot_index(3, S, 0, j), next = slot_index(3, S, 0, j + 1);
     for (uint32_t i = 0; i + j < S; ++i) {
@@ -116,16 +155,16 @@ bool residual_triangle_inside(const Mesh& mesh, size_t f, uint32_t S, const Imag
         const glm::vec2 a = sign * t1, b = sign * t2;
         const f4 B0 = load4(base + 4 * sl[0]), B1 = load4(base + 4 * sl[1]), B2 = load4(base + 4 * sl[2]);
         f4 acc0 = {0, 0, 0, 0}, acc1 = acc0, acc2 = acc0;
-        float d[3] = {0, 0, 0};
-        for (size_t q = 0; q < Q; ++q) {
-          const QuadPoint& p = rule[q];
-          const glm::vec2 x = o + p.s * a + p.t * b;
-          const float phi0 = 1 - p.s - p.t, phi1 = p.s, phi2 = p.t;
-          const f4 v = ((fetch_inside4(texels, width, origin, x.x, x.y) - phi0 * B0) - phi1 * B1) - phi2 * B2;
-          const float wf = float(cell_area * p.w);
-          const float w0 = wf * phi0, w1 = wf * phi1, w2 = wf * phi2;
-          acc0 += w0 * v, acc1 += w1 * v, acc2 += w2 * v;
-          d[0] += w0, d[1] += w1, d[2] += w2;
+        for (size_t q0 = 0; q0 < Q; q0 += 4) {
+          const f4 S4 = load4(ps.data() + q0), T4 = load4(pt.data() + q0);
+          f4 tap[4];
+          fetch_inside_x4(texels, width, origin, (o.x + S4 * a.x) + T4 * b.x, (o.y + S4 * a.y) + T4 * b.y, tap);
+          const size_t n = std::min<size_t>(4, Q - q0);
+          for (size_t k = 0; k < n; ++k) {
+            const f4* e = table.data() + 6 * (q0 + k);
+            const f4 v = ((tap[k] - e[0] * B0) - e[1] * B1) - e[2] * B2;
+            acc0 += e[3] * v, acc1 += e[4] * v, acc2 += e[5] * v;
+          }
         }
         store4(num + 4 * sl[0], load4(num + 4 * sl[0]) + acc0);
         store4(num + 4 * sl[1], load4(num + 4 * sl[1]) + acc1);
@@ -143,8 +182,6 @@ void integrate_face(const Mesh& mesh, size_t f, uint32_t S, const Image& image, 
                     const float* base, float* num, float* den, double weight_scale) {
   const uint32_t size = mesh.face_size(f);
   const uint64_t n_slots = slot_count(size, S);
-  std::fill(num, num + 4 * n_slots, 0.0f);
-  std::fill(den, den + n_slots, 0.0f);
   // Plain averages need the hat's shape resolved; residuals vanish on the lattice, centroids do.
   const QuadratureRule rule = face_rule(mesh, f, S, image, options, base == nullptr);
   const float* t0 = mesh.uv(mesh.corner(f, 0));
@@ -153,6 +190,8 @@ void integrate_face(const Mesh& mesh, size_t f, uint32_t S, const Image& image, 
   if (size == 3 && base && image.normal_map == NormalMap::None &&
       residual_triangle_inside(mesh, f, S, image, options, frame, *rule.points, base, num, den, weight_scale))
     return;
+  std::fill(num, num + 4 * n_slots, 0.0f);
+  std::fill(den, den + n_slots, 0.0f);
   float c[4];
   // A normal map decodes each tap in the face's tangent frame (before the base is subtracted:
   // the base is already decoded); the branch is per face, ordinary images decode nothing.

@@ -3,6 +3,7 @@
 // Interior taps go straight into the storage, boundary taps into the compact boundary slots
 // (boundary_slots.cpp), then averaged per vertex and edge sample: no full slot array, no gather
 // map (spot at density, 1 thread: 982 M -> 239 M instructions, bench/kernels.py).
+#include <algorithm>
 #include <memory>
 
 #include "normal_map.h"
@@ -56,6 +57,42 @@ void point_taps(const Mesh& mesh, const MeshColors& colors, const Image* images,
     walk(general, TangentDecode{face_tangent_frame(mesh, f)});
   } else if (face_inside(image, frame, lo.x, lo.y, hi.x, hi.y)) {
     const int64_t origin = frame.y0 * image.width + frame.x0;
+    if (size == 3 && interior) {
+      // A triangle's interior rows four taps at a time (fetch_inside_x4), each point the same
+      // start + (i / S) e1 as walk's: point on spot at density 239 M -> 1xx M instructions.
+      const float* texels = image.texels;
+      const int64_t width = image.width;
+      auto one = [&](uint32_t i, uint32_t j, float* out) {
+        const glm::vec2 p = face_point(c, size, float(i) * invS, float(j) * invS);
+        fetch_inside(texels, width, origin, p.x, p.y, out);
+      };
+      const glm::vec2 e1 = c[1] - c[0], e2 = c[2] - c[0];
+      const f4 lane = {0, 1, 2, 3};
+      for (uint32_t j = 0; j <= S; ++j) {
+        const uint32_t row = S - j;
+        if (j == 0 || j == S) {
+          if (bnd)
+            for (uint32_t i = 0; i <= row; ++i) one(i, j, bnd + 4 * boundary_slot(3, S, i, j));
+          continue;
+        }
+        if (bnd) one(0, j, bnd + 4 * boundary_slot(3, S, 0, j));
+        const glm::vec2 start = c[0] + (float(j) * invS) * e2;
+        // Lanes past the row's end tap the row's start (inside the face) and are not stored.
+        for (uint32_t i = 1; i < row; i += 4) {
+          const f4 I = float(i) + lane;
+          const i4 valid = float(row) > I;
+          const f4 s = I * invS;
+          const f4 X = valid ? start.x + s * e1.x : start.x, Y = valid ? start.y + s * e1.y : start.y;
+          f4 v[4];
+          fetch_inside_x4(texels, width, origin, X, Y, v);
+          const uint32_t n = std::min<uint32_t>(4, row - i);
+          for (uint32_t k = 0; k < n; ++k) store4(interior + 4 * (i - 1 + k), v[k]);
+        }
+        interior += 4 * (row - 1);
+        if (bnd) one(row, j, bnd + 4 * boundary_slot(3, S, row, j));
+      }
+      return;
+    }
     walk([&](float x, float y, float* out) { fetch_inside(image.texels, image.width, origin, x, y, out); }, NoDecode{});
   } else {
     walk(general, NoDecode{});

@@ -141,4 +141,28 @@ inline void fetch_inside(const float* texels, int64_t width, int64_t origin, flo
   store4(out, fetch_inside4(texels, width, origin, lx, ly));
 }
 
+typedef int i4 __attribute__((vector_size(16)));
+
+// Four fetch_inside4 taps at once, at (X[k], Y[k]), into out[k]: the floors, fractions and
+// texel indices of the four points computed in vector lanes (cvttps2dq and friends) instead of
+// one scalar chain per tap; lane for lane the same arithmetic, so the same values as four
+// fetch_inside4 calls. Every lane must be a point of a face that face_inside accepted (callers
+// put a safe point of the face in the lanes they do not use). Spot at density, point: ~50 -> ~30
+// instructions per tap (bench/kernels.py).
+inline void fetch_inside_x4(const float* texels, int64_t width, int64_t origin, f4 X, f4 Y, f4 out[4]) {
+  i4 ix = __builtin_convertvector(X, i4), iy = __builtin_convertvector(Y, i4);  // truncation = int(x)
+  ix += X < __builtin_convertvector(ix, f4);  // -1 in the lanes below their truncation: floor
+  iy += Y < __builtin_convertvector(iy, f4);
+  const f4 FX = X - __builtin_convertvector(ix, f4), FY = Y - __builtin_convertvector(iy, f4);
+  const int64_t row = 4 * width;
+  for (int k = 0; k < 4; ++k) {
+    const float* a = texels + 4 * (origin + int64_t(iy[k]) * width + ix[k]);
+    const float* c = a + row;
+    const f4 A = load4(a), B = load4(a + 4), C = load4(c), D = load4(c + 4);
+    const float fx = FX[k], fy = FY[k];
+    const f4 top = A + fx * (B - A), bottom = C + fx * (D - C);
+    out[k] = top + fy * (bottom - top);
+  }
+}
+
 }  // namespace meshcolors
