@@ -23,6 +23,16 @@ namespace meshcolors {
 
 namespace {
 
+// A float buffer that grows and is never zero-filled (std::vector's resize fills).
+struct Scratch {
+  std::unique_ptr<float[]> data;
+  size_t size = 0;
+  float* get(size_t n) {
+    if (n > size) data.reset(new float[n]), size = n;
+    return data.get();
+  }
+};
+
 // integrate_face's residual integrals on a triangle whose footprint lies inside the image
 // (face_inside): the same points, weights and sums as for_each_quadrature_point's triangle walk
 // with fetch_bilinear, in a straight loop per cell (the three slots' values and sums held in
@@ -276,49 +286,48 @@ std::vector<float> sample_area(SampleContext& ctx, std::vector<float>* residual,
   std::vector<size_t> counts((F + grain - 1) / grain + 1, 0);
   ctx.progress.phase(0.0, 1.0);
   parallel_for(F, grain, ctx.threads, [&](size_t begin, size_t end) {
-    std::vector<float> base, num, den, pt;
+    // Per-thread scratch, reused across chunks and calls and never zeroed (each face writes
+    // every slot it reads): the vectors per chunk were grown (and zero-filled) 366 times per call
+    // on spot at density, ~40 M instructions.
+    thread_local Scratch base, num, den;
     i4 changed = {0, 0, 0, 0};
     for (size_t f = begin; f < end; ++f) {
       const uint32_t size = mesh.face_size(f), S = level_segments(colors.face_r[f]);
       const uint64_t n_slots = slot_count(size, S), interior = NB + colors.face_first[f];
-      if (base.size() < 4 * n_slots) base.resize(4 * n_slots), num.resize(4 * n_slots), den.resize(n_slots);
-      const uint64_t n_interior = interior_count(size, S);
-      if (pt.size() < 4 * n_interior) pt.resize(4 * n_interior);
-      point_taps(mesh, colors, ctx.images, f, pt.data(), nullptr);
-      // The face's slot values: interior point taps, boundary ones as slot_value gives them.
-      const float* src = pt.data();
-      for (uint32_t j = 1; j + 1 <= S; ++j) {
-        const uint32_t row = size == 3 ? S - j : S;
-        float* out = base.data() + 4 * slot_index(size, S, 1, j);
-        for (uint32_t i = 1; i < row; ++i, src += 4, out += 4) std::copy(src, src + 4, out);
-      }
+      float* bs = base.get(4 * n_slots);
+      float* ns = num.get(4 * n_slots);
+      float* ds = den.get(n_slots);
+      // The face's slot values: the interior point taps straight into their slots, the
+      // boundary ones as slot_value gives them.
+      point_taps(mesh, colors, ctx.images, f, bs, nullptr, true);
       boundary_values(mesh, colors, f, c, [&](uint32_t k, uint32_t pos, const float* v) {
         uint32_t i, j;
         edge_point(size, S, k, pos, &i, &j);
-        std::copy(v, v + 4, base.data() + 4 * slot_index(size, S, i, j));
+        store4(bs + 4 * slot_index(size, S, i, j), load4(v));
       });
-      integrate_face(mesh, f, S, ctx.images[mesh.face_image[f]], ctx.options, base.data(), num.data(), den.data(),
-                     ctx.weight_scale);
+      integrate_face(mesh, f, S, ctx.images[mesh.face_image[f]], ctx.options, bs, ns, ds, ctx.weight_scale);
       float* bn = bnum.get() + 4 * first[f];
       float* bd = bden.get() + first[f];
       float* dst = c + 4 * interior;
-      const float* p0 = pt.data();
       for (uint32_t j = 1; j + 1 <= S; ++j) {
         const uint32_t row = size == 3 ? S - j : S;
         const uint64_t slot0 = slot_index(size, S, 1, j);
-        for (uint32_t i = 1; i < row; ++i, dst += 4, p0 += 4) {
-          const uint64_t slot = slot0 + (i - 1);
-          const float* n = num.data() + 4 * slot;
-          if (fit) {
+        const float* p0 = bs + 4 * slot0;
+        const float* n0 = ns + 4 * slot0;
+        const float* d0 = ds + slot0;
+        if (fit) {
+          for (uint32_t i = 0; i + 1 < row; ++i, dst += 4) {
             const size_t s = size_t(dst - c) / 4;
-            for (int ch = 0; ch < 4; ++ch) r[4 * s + ch] = n[ch];
-            mass[s] = den[slot];
-            store4(dst, load4(p0));
-          } else if (den[slot] > 0) {
-            put(dst, load4(p0) + load4(n) / den[slot], changed);
-          } else {
-            put(dst, load4(p0), changed);
+            store4(r.data() + 4 * s, load4(n0 + 4 * i));
+            mass[s] = d0[i];
+            store4(dst, load4(p0 + 4 * i));
           }
+          continue;
+        }
+        for (uint32_t i = 0; i + 1 < row; ++i, dst += 4) {
+          const float d = d0[i];
+          const f4 p = load4(p0 + 4 * i);
+          put(dst, d > 0 ? p + load4(n0 + 4 * i) / d : p, changed);
         }
       }
       for (uint32_t k = 0; k < size; ++k)
@@ -326,8 +335,8 @@ std::vector<float> sample_area(SampleContext& ctx, std::vector<float>* residual,
           uint32_t i, j;
           edge_point(size, S, k, pos, &i, &j);
           const uint64_t slot = slot_index(size, S, i, j), b = uint64_t(k) * S + pos;
-          std::copy(num.data() + 4 * slot, num.data() + 4 * slot + 4, bn + 4 * b);
-          bd[b] = den[slot];
+          store4(bn + 4 * b, load4(ns + 4 * slot));
+          bd[b] = ds[slot];
         }
     }
     counts[begin / grain] = total(changed);

@@ -108,10 +108,11 @@ void gather_boundary_slots(const Mesh& mesh, const MeshColors& colors, const std
 // the storage, boundary slots averaged per stored sample.
 void sample_point(SampleContext& ctx);
 // The point taps of face f: interior slots into `interior` (4 floats each, in the face's interior
-// sample order), boundary slots into `boundary` (4 floats at k * S + pos); either may be null
-// (those taps are skipped).
+// sample order; with in_slots, each at its slot in the face's full slot array instead),
+// boundary slots into `boundary` (4 floats at k * S + pos); either may be null (those taps are
+// skipped).
 void point_taps(const Mesh& mesh, const MeshColors& colors, const Image* images, size_t f, float* interior,
-                float* boundary);
+                float* boundary, bool in_slots = false);
 // The point colors of the vertex and edge samples only (the seam), into ctx.colors.
 void point_seam(SampleContext& ctx);
 
