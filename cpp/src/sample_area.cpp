@@ -138,7 +138,8 @@ bool residual_triangle_inside(const Mesh& mesh, size_t f, uint32_t S, const Imag
   const size_t Q4 = (Q + 3) / 4 * 4;
   thread_local std::vector<f4> table;  // per point: phi0, phi1, phi2, w0, w1, w2
   thread_local std::vector<float> ps, pt;
-  table.resize(6 * Q), ps.resize(Q4), pt.resize(Q4);
+  if (table.size() < 6 * Q) table.resize(6 * Q);  // grown only: a resize up zero-fills
+  if (ps.size() < Q4) ps.resize(Q4), pt.resize(Q4);
   float d[3] = {0, 0, 0};
   for (size_t q = 0; q < Q; ++q) {
     const QuadPoint& p = rule[q];
