@@ -87,40 +87,31 @@ bool residual_triangle_inside(const Mesh& mesh, size_t f, uint32_t S, const Imag
       f4 Bi = load4(bb), Ti = load4(bt);
       f4 accB = zero, accT = zero;  // unweighted sums for B_i and T_i so far
       float dB = 0, dT = 0;
-      // The cells' up and down points four cells at a time (fetch_inside_x4; the points are
-      // corner + offset as before, lanes past the row tap the face's first corner and are not
-      // used). Row j's B slots were written by row j - 1 (its T slots) and are added to; its T
-      // slots are written here first (0 + sum, as the zero fill and the add gave): no fill.
-      const f4 lane = {0, 1, 2, 3};
-      for (uint32_t i0 = 0; i0 < cells; i0 += 4) {
-        const f4 I = float(i0) + lane;
-        const i4 up_valid = float(cells) > I, down_valid = float(cells) > I + 1.0f;
-        const f4 cx = row.x + I * dx.x, cy = row.y + I * dx.y;
-        f4 tu[4], td[4];
-        fetch_inside_x4(texels, width, origin, up_valid ? cx + up_offset.x : t0.x, up_valid ? cy + up_offset.y : t0.y, tu);
-        fetch_inside_x4(texels, width, origin, down_valid ? cx + down_offset.x : t0.x,
-                        down_valid ? cy + down_offset.y : t0.y, td);
-        const uint32_t n = std::min<uint32_t>(4, cells - i0);
-        for (uint32_t k = 0; k < n; ++k) {
-          const uint32_t i = i0 + k;
-          const f4 Bn = load4(bb + 4 * (i + 1));
-          const f4 vu = tu[k] - third * ((Bi + Bn) + Ti);
-          accB += vu, dB += w1;
-          f4 accBn = vu, accTn = zero, Tn = zero;
-          float dBn = w1, dTn = 0;
-          accT += vu, dT += w1;
-          if (i + 1 < cells) {
-            Tn = load4(bt + 4 * (i + 1));
-            const f4 vd = td[k] - third * ((Tn + Ti) + Bn);
-            accTn = vd, dTn = w1;
-            accT += vd, dT += w1;
-            accBn += vd, dBn += w1;
-          }
-          if (j == 0) store4(nb + 4 * i, zero + W * accB), db[i] = 0.0f + dB;
-          else store4(nb + 4 * i, load4(nb + 4 * i) + W * accB), db[i] += dB;
-          store4(nt + 4 * i, zero + W * accT), dt[i] = 0.0f + dT;
-          Bi = Bn, Ti = Tn, accB = accBn, dB = dBn, accT = accTn, dT = dTn;
+      // Row j's B slots were written by row j - 1 (its T slots) and are added to; its T slots
+      // (and row 0's B slots) are written here first, as 0 + sum (what the zero fill and the add
+      // gave): no fill. (Four taps at once, fetch_inside_x4, took more instructions here than
+      // these scalar ones: 892 M against 872 M on spot at density.)
+      for (uint32_t i = 0; i < cells; ++i) {
+        const glm::vec2 corner = row + float(i) * dx;
+        const f4 Bn = load4(bb + 4 * (i + 1));
+        const glm::vec2 pu = corner + up_offset;
+        const f4 vu = fetch_inside4(texels, width, origin, pu.x, pu.y) - third * ((Bi + Bn) + Ti);
+        accB += vu, dB += w1;
+        f4 accBn = vu, accTn = zero, Tn = zero;
+        float dBn = w1, dTn = 0;
+        accT += vu, dT += w1;
+        if (i + 1 < cells) {
+          Tn = load4(bt + 4 * (i + 1));
+          const glm::vec2 pd = corner + down_offset;
+          const f4 vd = fetch_inside4(texels, width, origin, pd.x, pd.y) - third * ((Tn + Ti) + Bn);
+          accTn = vd, dTn = w1;
+          accT += vd, dT += w1;
+          accBn += vd, dBn += w1;
         }
+        if (j == 0) store4(nb + 4 * i, zero + W * accB), db[i] = 0.0f + dB;
+        else store4(nb + 4 * i, load4(nb + 4 * i) + W * accB), db[i] += dB;
+        store4(nt + 4 * i, zero + W * accT), dt[i] = 0.0f + dT;
+        Bi = Bn, Ti = Tn, accB = accBn, dB = dBn, accT = accTn, dT = dTn;
       }
       if (j == 0) store4(nb + 4 * cells, zero + W * accB), db[cells] = 0.0f + dB;  // the row's last B slot
       else store4(nb + 4 * cells, load4(nb + 4 * cells) + W * accB), db[cells] += dB;
