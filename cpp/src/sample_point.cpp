@@ -15,10 +15,11 @@ namespace meshcolors {
 void point_taps(const Mesh& mesh, const MeshColors& colors, const Image* images, size_t f, float* interior, float* bnd,
                 bool in_slots) {
   const uint32_t size = mesh.face_size(f), S = level_segments(colors.face_r[f]);
-  // Where interior row j starts: the face's interior sample order, or its slot in a full slot array.
-  float* const out0 = interior;
-  auto row_start = [&](uint32_t j) {
-    return out0 + 4 * (in_slots ? slot_index(size, S, 1, j) : interior_index(size, S, 1, j));
+  // Where interior row j starts: the face's interior sample order, or its slot in a full slot
+  // array (row 1 at slot_index(size, S, 1, 1), each next row a row of slots further).
+  if (interior && in_slots) interior += 4 * slot_index(size, S, 1, 1);
+  auto next_row = [&](uint32_t j) {  // the step from interior row j's start to row j + 1's
+    return 4 * uint64_t(in_slots ? (size == 3 ? S + 1 - j : S + 1) : (size == 3 ? S - j - 1 : S - 1));
   };
   const Image& image = images[mesh.face_image[f]];
   glm::vec2 c[4];
@@ -44,7 +45,7 @@ void point_taps(const Mesh& mesh, const MeshColors& colors, const Image* images,
         continue;
       }
       if (bnd) tap(0, j, bnd + 4 * boundary_slot(size, S, 0, j));
-      if (interior) interior = row_start(j);
+      float* const row_begin = interior;
       if (!interior) {
       } else if (size == 3) {  // interior run of a triangle row: p = (c0 + y e2) + x e1
         const glm::vec2 e1 = c[1] - c[0], start = c[0] + (float(j) * invS) * (c[2] - c[0]);
@@ -56,6 +57,7 @@ void point_taps(const Mesh& mesh, const MeshColors& colors, const Image* images,
       } else {
         for (uint32_t i = 1; i < row; ++i, interior += 4) tap(i, j, interior);
       }
+      if (interior) interior = row_begin + next_row(j);
       if (bnd) tap(row, j, bnd + 4 * boundary_slot(size, S, row, j));
     }
   };
@@ -83,7 +85,6 @@ void point_taps(const Mesh& mesh, const MeshColors& colors, const Image* images,
           continue;
         }
         if (bnd) one(0, j, bnd + 4 * boundary_slot(3, S, 0, j));
-        interior = row_start(j);
         const glm::vec2 start = c[0] + (float(j) * invS) * e2;
         // Lanes past the row's end tap the row's start (inside the face) and are not stored.
         for (uint32_t i = 1; i < row; i += 4) {
@@ -96,6 +97,7 @@ void point_taps(const Mesh& mesh, const MeshColors& colors, const Image* images,
           const uint32_t n = std::min<uint32_t>(4, row - i);
           for (uint32_t k = 0; k < n; ++k) store4(interior + 4 * (i - 1 + k), v[k]);
         }
+        interior += next_row(j);
         if (bnd) one(row, j, bnd + 4 * boundary_slot(3, S, row, j));
       }
       return;
