@@ -118,12 +118,13 @@ bool residual_triangle_inside(const Mesh& mesh, size_t f, uint32_t S, const Imag
     }
     return true;
   }
-  // More points per cell (a cell wider than a texel: the auto policy's coarse faces, ~7 points
-  // per stored sample on spot). What every cell shares is taken out of the cell loop: the
+  // More points per cell (a cell wider than a texel: the auto policy's coarse faces; on spot
+  // 2.16 M points in 37.7 k cells of 4,926 faces, ~5 per stored sample). What every cell shares is taken out of the cell loop: the
   // points' hat values and weights (one list, broadcast to vectors), and the weights' sums per
   // slot (the same sums in the same order for every cell); the points are tapped four at a time
   // (fetch_inside_x4). Each point's residual and its sums are the same operations in the same
-  // order as before, so the same values (spot at auto, 1 thread: 331 M -> xxx M instructions).
+  // order as before, so the same values (spot at auto levels, 1 thread, the whole area call:
+  // 448.8 M -> 387.2 M instructions with the tables' growth below, bench/kernels.py --policy auto).
   std::fill(num, num + 4 * slot_count(3, S), 0.0f);
   std::fill(den, den + slot_count(3, S), 0.0f);
   const size_t Q4 = (Q + 3) / 4 * 4;

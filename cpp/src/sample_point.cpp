@@ -68,7 +68,8 @@ void point_taps(const Mesh& mesh, const MeshColors& colors, const Image* images,
     const int64_t origin = frame.y0 * image.width + frame.x0;
     if (size == 3 && interior) {
       // A triangle's interior rows four taps at a time (fetch_inside_x4), each point the same
-      // start + (i / S) e1 as walk's: point on spot at density 239 M -> 1xx M instructions.
+      // start + (i / S) e1 as walk's: the point call on spot at density, 1 thread, 241.7 M -> 197.7 M
+      // instructions (bench/kernels.py; point_taps itself ~201 M -> ~163 M).
       const float* texels = image.texels;
       const int64_t width = image.width;
       auto one = [&](uint32_t i, uint32_t j, float* out) {

@@ -147,8 +147,9 @@ typedef int i4 __attribute__((vector_size(16)));
 // texel indices of the four points computed in vector lanes (cvttps2dq and friends) instead of
 // one scalar chain per tap; lane for lane the same arithmetic, so the same values as four
 // fetch_inside4 calls. Every lane must be a point of a face that face_inside accepted (callers
-// put a safe point of the face in the lanes they do not use). Spot at density, point: ~50 -> ~30
-// instructions per tap (bench/kernels.py).
+// put a safe point of the face in the lanes they do not use). Where the lanes are used at once
+// (the point rows, the multi-point residual) it takes fewer instructions than four scalar taps; in
+// the centroid residual, which consumes the taps one by one, it took more (sample_area.cpp).
 inline void fetch_inside_x4(const float* texels, int64_t width, int64_t origin, f4 X, f4 Y, f4 out[4]) {
   i4 ix = __builtin_convertvector(X, i4), iy = __builtin_convertvector(Y, i4);  // truncation = int(x)
   ix += X < __builtin_convertvector(ix, f4);  // -1 in the lanes below their truncation: floor
