@@ -23,11 +23,21 @@ namespace meshcolors {
 
 namespace {
 
+// A float buffer that grows and is never zero-filled (std::vector's resize fills).
+struct Scratch {
+  std::unique_ptr<float[]> data;
+  size_t size = 0;
+  float* get(size_t n) {
+    if (n > size) data.reset(new float[n]), size = n;
+    return data.get();
+  }
+};
+
 // integrate_face's residual integrals on a triangle whose footprint lies inside the image
 // (face_inside): the same points, weights and sums as for_each_quadrature_point's triangle walk
 // with fetch_bilinear, in a straight loop per cell (the three slots' values and sums held in
-// locals, each cell's sums added to its slots once). Returns false, doing nothing, for a face
-// that is not inside.
+// locals, each cell's sums added to its slots once). num and den are overwritten (no zero fill
+// needed before). Returns false, doing nothing, for a face that is not inside.
 bool residual_triangle_inside(const Mesh& mesh, size_t f, uint32_t S, const Image& image, const SampleOptions& options,
                               const TexelFrame& frame, const std::vector<QuadPoint>& rule, const float* base,
                               float* num, float* den, double weight_scale) {
@@ -77,6 +87,10 @@ bool residual_triangle_inside(const Mesh& mesh, size_t f, uint32_t S, const Imag
       f4 Bi = load4(bb), Ti = load4(bt);
       f4 accB = zero, accT = zero;  // unweighted sums for B_i and T_i so far
       float dB = 0, dT = 0;
+      // Row j's B slots were written by row j - 1 (its T slots) and are added to; its T slots
+      // (and row 0's B slots) are written here first, as 0 + sum (what the zero fill and the add
+      // gave): no fill. (Four taps at once, fetch_inside_x4, took more instructions here than
+      // these scalar ones: 892 M against 872 M on spot at density.)
       for (uint32_t i = 0; i < cells; ++i) {
         const glm::vec2 corner = row + float(i) * dx;
         const f4 Bn = load4(bb + 4 * (i + 1));
@@ -94,14 +108,42 @@ bool residual_triangle_inside(const Mesh& mesh, size_t f, uint32_t S, const Imag
           accT += vd, dT += w1;
           accBn += vd, dBn += w1;
         }
-        store4(nb + 4 * i, load4(nb + 4 * i) + W * accB), db[i] += dB;
-        store4(nt + 4 * i, load4(nt + 4 * i) + W * accT), dt[i] += dT;
+        if (j == 0) store4(nb + 4 * i, zero + W * accB), db[i] = 0.0f + dB;
+        else store4(nb + 4 * i, load4(nb + 4 * i) + W * accB), db[i] += dB;
+        store4(nt + 4 * i, zero + W * accT), dt[i] = 0.0f + dT;
         Bi = Bn, Ti = Tn, accB = accBn, dB = dBn, accT = accTn, dT = dTn;
       }
-      store4(nb + 4 * cells, load4(nb + 4 * cells) + W * accB), db[cells] += dB;  // the row's last B slot
+      if (j == 0) store4(nb + 4 * cells, zero + W * accB), db[cells] = 0.0f + dB;  // the row's last B slot
+      else store4(nb + 4 * cells, load4(nb + 4 * cells) + W * accB), db[cells] += dB;
     }
     return true;
   }
+  // More points per cell (a cell wider than a texel: the auto policy's coarse faces; on spot
+  // 2.16 M points in 37.7 k cells of 4,926 faces, ~5 per stored sample). What every cell shares is taken out of the cell loop: the
+  // points' hat values and weights (one list, broadcast to vectors), and the weights' sums per
+  // slot (the same sums in the same order for every cell); the points are tapped four at a time
+  // (fetch_inside_x4). Each point's residual and its sums are the same operations in the same
+  // order as before, so the same values (spot at auto levels, 1 thread, the whole area call:
+  // 448.8 M -> 387.2 M instructions with the tables' growth below, bench/kernels.py --policy auto).
+  std::fill(num, num + 4 * slot_count(3, S), 0.0f);
+  std::fill(den, den + slot_count(3, S), 0.0f);
+  const size_t Q4 = (Q + 3) / 4 * 4;
+  thread_local std::vector<f4> table;  // per point: phi0, phi1, phi2, w0, w1, w2
+  thread_local std::vector<float> ps, pt;
+  if (table.size() < 6 * Q) table.resize(6 * Q);  // grown only: a resize up zero-fills
+  if (ps.size() < Q4) ps.resize(Q4), pt.resize(Q4);
+  float d[3] = {0, 0, 0};
+  for (size_t q = 0; q < Q; ++q) {
+    const QuadPoint& p = rule[q];
+    const float phi0 = 1 - p.s - p.t, phi1 = p.s, phi2 = p.t;
+    const float wf = float(cell_area * p.w);
+    const float w0 = wf * phi0, w1 = wf * phi1, w2 = wf * phi2;
+    const float v[6] = {phi0, phi1, phi2, w0, w1, w2};
+    for (int k = 0; k < 6; ++k) table[6 * q + k] = f4{v[k], v[k], v[k], v[k]};
+    d[0] += w0, d[1] += w1, d[2] += w2;
+    ps[q] = p.s, pt[q] = p.t;
+  }
+  for (size_t q = Q; q < Q4; ++q) ps[q] = rule[0].s, pt[q] = rule[0].t;  // taps not used: a point of the cell
   for (uint32_t j = 0; j < S; ++j) {
     const uint64_t row = slot_index(3, S, 0, j), next = slot_index(3, S, 0, j + 1);
     for (uint32_t i = 0; i + j < S; ++i) {
@@ -116,16 +158,16 @@ bool residual_triangle_inside(const Mesh& mesh, size_t f, uint32_t S, const Imag
         const glm::vec2 a = sign * t1, b = sign * t2;
         const f4 B0 = load4(base + 4 * sl[0]), B1 = load4(base + 4 * sl[1]), B2 = load4(base + 4 * sl[2]);
         f4 acc0 = {0, 0, 0, 0}, acc1 = acc0, acc2 = acc0;
-        float d[3] = {0, 0, 0};
-        for (size_t q = 0; q < Q; ++q) {
-          const QuadPoint& p = rule[q];
-          const glm::vec2 x = o + p.s * a + p.t * b;
-          const float phi0 = 1 - p.s - p.t, phi1 = p.s, phi2 = p.t;
-          const f4 v = ((fetch_inside4(texels, width, origin, x.x, x.y) - phi0 * B0) - phi1 * B1) - phi2 * B2;
-          const float wf = float(cell_area * p.w);
-          const float w0 = wf * phi0, w1 = wf * phi1, w2 = wf * phi2;
-          acc0 += w0 * v, acc1 += w1 * v, acc2 += w2 * v;
-          d[0] += w0, d[1] += w1, d[2] += w2;
+        for (size_t q0 = 0; q0 < Q; q0 += 4) {
+          const f4 S4 = load4(ps.data() + q0), T4 = load4(pt.data() + q0);
+          f4 tap[4];
+          fetch_inside_x4(texels, width, origin, (o.x + S4 * a.x) + T4 * b.x, (o.y + S4 * a.y) + T4 * b.y, tap);
+          const size_t n = std::min<size_t>(4, Q - q0);
+          for (size_t k = 0; k < n; ++k) {
+            const f4* e = table.data() + 6 * (q0 + k);
+            const f4 v = ((tap[k] - e[0] * B0) - e[1] * B1) - e[2] * B2;
+            acc0 += e[3] * v, acc1 += e[4] * v, acc2 += e[5] * v;
+          }
         }
         store4(num + 4 * sl[0], load4(num + 4 * sl[0]) + acc0);
         store4(num + 4 * sl[1], load4(num + 4 * sl[1]) + acc1);
@@ -143,8 +185,6 @@ void integrate_face(const Mesh& mesh, size_t f, uint32_t S, const Image& image, 
                     const float* base, float* num, float* den, double weight_scale) {
   const uint32_t size = mesh.face_size(f);
   const uint64_t n_slots = slot_count(size, S);
-  std::fill(num, num + 4 * n_slots, 0.0f);
-  std::fill(den, den + n_slots, 0.0f);
   // Plain averages need the hat's shape resolved; residuals vanish on the lattice, centroids do.
   const QuadratureRule rule = face_rule(mesh, f, S, image, options, base == nullptr);
   const float* t0 = mesh.uv(mesh.corner(f, 0));
@@ -153,6 +193,8 @@ void integrate_face(const Mesh& mesh, size_t f, uint32_t S, const Image& image, 
   if (size == 3 && base && image.normal_map == NormalMap::None &&
       residual_triangle_inside(mesh, f, S, image, options, frame, *rule.points, base, num, den, weight_scale))
     return;
+  std::fill(num, num + 4 * n_slots, 0.0f);
+  std::fill(den, den + n_slots, 0.0f);
   float c[4];
   // A normal map decodes each tap in the face's tangent frame (before the base is subtracted:
   // the base is already decoded); the branch is per face, ordinary images decode nothing.
@@ -237,49 +279,48 @@ std::vector<float> sample_area(SampleContext& ctx, std::vector<float>* residual,
   std::vector<size_t> counts((F + grain - 1) / grain + 1, 0);
   ctx.progress.phase(0.0, 1.0);
   parallel_for(F, grain, ctx.threads, [&](size_t begin, size_t end) {
-    std::vector<float> base, num, den, pt;
+    // Per-thread scratch, reused across chunks and calls and never zeroed (each face writes
+    // every slot it reads): the vectors per chunk were grown (and zero-filled) 366 times per call
+    // on spot at density, ~40 M instructions.
+    thread_local Scratch base, num, den;
     i4 changed = {0, 0, 0, 0};
     for (size_t f = begin; f < end; ++f) {
       const uint32_t size = mesh.face_size(f), S = level_segments(colors.face_r[f]);
       const uint64_t n_slots = slot_count(size, S), interior = NB + colors.face_first[f];
-      if (base.size() < 4 * n_slots) base.resize(4 * n_slots), num.resize(4 * n_slots), den.resize(n_slots);
-      const uint64_t n_interior = interior_count(size, S);
-      if (pt.size() < 4 * n_interior) pt.resize(4 * n_interior);
-      point_taps(mesh, colors, ctx.images, f, pt.data(), nullptr);
-      // The face's slot values: interior point taps, boundary ones as slot_value gives them.
-      const float* src = pt.data();
-      for (uint32_t j = 1; j + 1 <= S; ++j) {
-        const uint32_t row = size == 3 ? S - j : S;
-        float* out = base.data() + 4 * slot_index(size, S, 1, j);
-        for (uint32_t i = 1; i < row; ++i, src += 4, out += 4) std::copy(src, src + 4, out);
-      }
+      float* bs = base.get(4 * n_slots);
+      float* ns = num.get(4 * n_slots);
+      float* ds = den.get(n_slots);
+      // The face's slot values: the interior point taps straight into their slots, the
+      // boundary ones as slot_value gives them.
+      point_taps(mesh, colors, ctx.images, f, bs, nullptr, true);
       boundary_values(mesh, colors, f, c, [&](uint32_t k, uint32_t pos, const float* v) {
         uint32_t i, j;
         edge_point(size, S, k, pos, &i, &j);
-        std::copy(v, v + 4, base.data() + 4 * slot_index(size, S, i, j));
+        store4(bs + 4 * slot_index(size, S, i, j), load4(v));
       });
-      integrate_face(mesh, f, S, ctx.images[mesh.face_image[f]], ctx.options, base.data(), num.data(), den.data(),
-                     ctx.weight_scale);
+      integrate_face(mesh, f, S, ctx.images[mesh.face_image[f]], ctx.options, bs, ns, ds, ctx.weight_scale);
       float* bn = bnum.get() + 4 * first[f];
       float* bd = bden.get() + first[f];
       float* dst = c + 4 * interior;
-      const float* p0 = pt.data();
       for (uint32_t j = 1; j + 1 <= S; ++j) {
         const uint32_t row = size == 3 ? S - j : S;
         const uint64_t slot0 = slot_index(size, S, 1, j);
-        for (uint32_t i = 1; i < row; ++i, dst += 4, p0 += 4) {
-          const uint64_t slot = slot0 + (i - 1);
-          const float* n = num.data() + 4 * slot;
-          if (fit) {
+        const float* p0 = bs + 4 * slot0;
+        const float* n0 = ns + 4 * slot0;
+        const float* d0 = ds + slot0;
+        if (fit) {
+          for (uint32_t i = 0; i + 1 < row; ++i, dst += 4) {
             const size_t s = size_t(dst - c) / 4;
-            for (int ch = 0; ch < 4; ++ch) r[4 * s + ch] = n[ch];
-            mass[s] = den[slot];
-            store4(dst, load4(p0));
-          } else if (den[slot] > 0) {
-            put(dst, load4(p0) + load4(n) / den[slot], changed);
-          } else {
-            put(dst, load4(p0), changed);
+            store4(r.data() + 4 * s, load4(n0 + 4 * i));
+            mass[s] = d0[i];
+            store4(dst, load4(p0 + 4 * i));
           }
+          continue;
+        }
+        for (uint32_t i = 0; i + 1 < row; ++i, dst += 4) {
+          const float d = d0[i];
+          const f4 p = load4(p0 + 4 * i);
+          put(dst, d > 0 ? p + load4(n0 + 4 * i) / d : p, changed);
         }
       }
       for (uint32_t k = 0; k < size; ++k)
@@ -287,8 +328,8 @@ std::vector<float> sample_area(SampleContext& ctx, std::vector<float>* residual,
           uint32_t i, j;
           edge_point(size, S, k, pos, &i, &j);
           const uint64_t slot = slot_index(size, S, i, j), b = uint64_t(k) * S + pos;
-          std::copy(num.data() + 4 * slot, num.data() + 4 * slot + 4, bn + 4 * b);
-          bd[b] = den[slot];
+          store4(bn + 4 * b, load4(ns + 4 * slot));
+          bd[b] = ds[slot];
         }
     }
     counts[begin / grain] = total(changed);
