@@ -481,99 +481,298 @@ FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi, do
 // the fewest samples. Edges couple neighbours (an edge takes its faces' lowest level), so after
 // the per-face choice a few sweeps of coordinate descent (ICM, Besag 1986) move each face to its
 // best level given its neighbours, counting what its level does to their shared edges.
+//
+// Speed (issue 13 goal 6, 1M triangles on 4096^2: this took about 5 of the 9 s of sampling, on
+// one thread). Every pass is a parallel_for over fixed chunks, its sums made per chunk and added
+// in chunk order, so the levels do not depend on the thread count. The sweeps go colour by colour
+// (a greedy colouring in face order, faces sharing an edge in different colours): a face's best
+// level depends only on the faces sharing its edges, so the faces of one colour move
+// independently. Faces whose error is the same at every level, with neighbours alike (inert: 88%
+// of that grid), sit at r = 0 at every price: they are counted once and left out. The others are
+// kept in compact arrays, colour by colour, each with its error curve and its FaceCurve::extra
+// table (reading the FaceCurves themselves in the sweeps was most of their time: perf).
 class Allocation {
  public:
   static constexpr int kSweeps = 2;
   // held[f] >= 0: face f sits at that level whatever the price (the faces the estimate cannot
-  // judge: no texel centre inside).
-  Allocation(const Mesh& mesh, const std::vector<FaceCurve>& curves, const std::vector<int>& held)
-      : mesh_(mesh), curves_(curves), held_(held) {
-    r_.assign(mesh.face_count(), 0);
-    for (const FaceCurve& c : curves) texels_ += c.texels;
+  // judge: no texel centre inside). `threads` as SampleOptions::threads. Until the first solve
+  // the free faces sit at r = 0 and the held ones at their levels.
+  Allocation(const Mesh& mesh, const std::vector<FaceCurve>& curves, const std::vector<int>& held, int threads)
+      : mesh_(mesh), threads_(threads) {
+    const size_t F = mesh.face_count(), E = mesh.edge_count(), chunks = (F + kGrain - 1) / kGrain;
+    std::vector<double> sums(chunks, 0.0), flat_error(F, 0.0);
+    r_.assign(F, 0);
+    moved_.assign(F, 0);
+    info_.resize(F);
+    parallel_for(F, kGrain, threads, [&](size_t begin, size_t end) {
+      double texels = 0;
+      for (size_t f = begin; f < end; ++f) {
+        const FaceCurve& c = curves[f];
+        texels += c.texels;
+        info_[f] = Info{0, uint8_t(c.hi), uint8_t(std::min(c.measured, c.hi)), uint8_t(mesh.face_size(f)),
+                        held[f] >= 0 ? kHeld : kFree};
+        if (held[f] >= 0) r_[f] = uint8_t(held[f]);
+        else if (c.measured == 0) flat_error[f] = c.error[0];
+      }
+      sums[begin / kGrain] = texels;
+    });
+    for (const double t : sums) texels_ += t;
+    // Inert faces: free, measured = 0, and no face with a measured curve on any of their edges.
+    std::vector<uint8_t> marked(E, 0);
+    parallel_for(E, kGrain, threads, [&](size_t begin, size_t end) {
+      for (size_t e = begin; e < end; ++e)
+        for (uint32_t s = mesh.edge_side_first[e]; s < mesh.edge_side_first[e + 1]; ++s)
+          marked[e] |= info_[mesh.edge_sides[s] / 4].measured > 0;
+    });
+    parallel_for(F, kGrain, threads, [&](size_t begin, size_t end) {
+      double sum = 0;
+      for (size_t f = begin; f < end; ++f) {
+        bool inert = info_[f].kind == kFree && info_[f].measured == 0;
+        for (uint32_t c = mesh.face_first[f]; c < mesh.face_first[f + 1] && inert; ++c) inert = !marked[mesh.face_edges[c]];
+        if (inert) info_[f].kind = kInert, sum += flat_error[f];
+      }
+      sums[begin / kGrain] = sum;
+    });
+    for (const double e : sums) inert_error_ += e;
+    // Greedy colouring of the free faces in face order.
+    std::vector<uint32_t> colour(F, 0), seen;
+    uint32_t colours = 0;
+    size_t held_count = 0;
+    for (size_t f = 0; f < F; ++f) {
+      held_count += info_[f].kind == kHeld;
+      if (info_[f].kind != kFree) continue;
+      for (uint32_t c = mesh.face_first[f]; c < mesh.face_first[f + 1]; ++c) {
+        const uint32_t e = mesh.face_edges[c];
+        for (uint32_t s = mesh.edge_side_first[e]; s < mesh.edge_side_first[e + 1]; ++s) {
+          const size_t g = mesh.edge_sides[s] / 4;
+          if (g >= f || info_[g].kind != kFree) continue;
+          if (colour[g] >= seen.size()) seen.resize(colour[g] + 1, uint32_t(-1));
+          seen[colour[g]] = uint32_t(f);
+        }
+      }
+      uint32_t k = 0;
+      while (k < seen.size() && seen[k] == uint32_t(f)) ++k;
+      colour[f] = k;
+      colours = std::max(colours, k + 1);
+    }
+    // Positions: the free faces colour by colour (in face order inside each), then the held ones.
+    colour_first_.assign(colours + 1, 0);
+    for (size_t f = 0; f < F; ++f)
+      if (info_[f].kind == kFree) ++colour_first_[colour[f] + 1];
+    for (uint32_t k = 0; k < colours; ++k) colour_first_[k + 1] += colour_first_[k];
+    const size_t P = colour_first_[colours] + held_count;
+    face_.resize(P);
+    std::vector<uint32_t> fill(colour_first_.begin(), colour_first_.end());
+    for (size_t f = 0; f < F; ++f)
+      if (info_[f].kind == kFree) face_[fill[colour[f]]++] = uint32_t(f);
+      else if (info_[f].kind == kHeld) face_[fill[colours]++] = uint32_t(f);
+    // Per position: its corners (each with the other side of its edge, and whether it is the
+    // edge's first side, the one that counts the edge's samples), its error curve and its extras.
+    corner_first_.assign(P + 1, 0);
+    error_first_.assign(P + 1, 0);
+    extra_first_.assign(P + 1, 0);
+    for (size_t i = 0; i < P; ++i) {
+      Info& info = info_[face_[i]];
+      info.position = uint32_t(i);
+      corner_first_[i + 1] = corner_first_[i] + info.size;
+      error_first_[i + 1] = error_first_[i] + uint32_t(info.hi + 1);
+      extra_first_[i + 1] = extra_first_[i] + size_t(info.measured) * (info.measured + 1) / 2 * info.size;
+    }
+    const size_t C = corner_first_[P];
+    other_.resize(C);
+    owner_.resize(C);
+    error_.resize(error_first_[P]);
+    extras_.resize(extra_first_[P]);
+    // In face order, as the curves lie in memory (in position order this took twice as long).
+    parallel_for(F, kGrain, threads, [&](size_t begin, size_t end) {
+      for (size_t f = begin; f < end; ++f) {
+        if (info_[f].kind == kInert) continue;
+        const size_t i = info_[f].position;
+        const uint32_t size = info_[f].size;
+        const FaceCurve& curve = curves[f];
+        std::copy(curve.error.begin(), curve.error.end(), error_.begin() + error_first_[i]);
+        double* extra = &extras_[extra_first_[i]];
+        for (int r = 1; r <= info_[f].measured; ++r)
+          for (int e = 0; e < r; ++e)
+            for (uint32_t k = 0; k < size; ++k) *extra++ = curve.extra(r, e, k, size);
+        for (uint32_t k = 0; k < size; ++k) {
+          const uint32_t e = mesh.face_edges[mesh.face_first[f] + k], c = corner_first_[i] + k;
+          uint32_t n = 0, other = kNone;
+          for (uint32_t s = mesh.edge_side_first[e]; s < mesh.edge_side_first[e + 1]; ++s)
+            if (mesh.edge_sides[s] / 4 != f) ++n, other = mesh.edge_sides[s];
+          other_[c] = n > 1 ? kMany : other;
+          owner_[c] = mesh.edge_sides[mesh.edge_side_first[e]] == f * 4 + k;
+        }
+      }
+    });
+    // Samples a level adds to the per-face choice: its interior and half of each edge.
+    for (uint32_t size = 3; size <= 4; ++size)
+      for (int r = 0; r <= kMaxLevel; ++r) {
+        const uint32_t S = level_segments(r);
+        own_samples_[size - 3][r] = double(interior_count(size, S)) + 0.5 * size * (S - 1);
+      }
   }
   double texels() const { return texels_; }
   const std::vector<uint8_t>& levels() const { return r_; }
 
   // Levels for price lambda; returns the estimated squared error and writes the sample count.
   double solve(double lambda, double* samples, int sweeps = kSweeps) {
-    const size_t F = mesh_.face_count();
-    for (size_t f = 0; f < F; ++f) {
-      const FaceCurve& c = curves_[f];
-      const uint32_t size = mesh_.face_size(f);
-      int best = held_[f];
-      if (best < 0) {
-        double best_cost = INFINITY;
-        for (int r = 0; r <= c.hi; ++r) {
-          const uint32_t S = level_segments(r);
-          const double cost = c.error[r] + lambda * (double(interior_count(size, S)) + 0.5 * size * (S - 1));
-          if (cost < best_cost) best_cost = cost, best = r;
-        }
-      }
-      r_[f] = uint8_t(best);
-    }
+    parallel_for(colour_first_.back(), kGrain, threads_, [&](size_t begin, size_t end) {
+      for (size_t i = begin; i < end; ++i) r_[face_[i]] = uint8_t(own_choice(i, lambda)), moved_[face_[i]] = 0;
+    });
+    const uint32_t colours = uint32_t(colour_first_.size() - 1);
     for (int sweep = 0; sweep < sweeps; ++sweep)
-      for (size_t f = 0; f < F; ++f) {
-        if (held_[f] >= 0) continue;
-        int best = r_[f];
-        double best_cost = INFINITY;
-        // One level up or down per sweep: the per-face choice is already near, and each
-        // candidate costs a walk over the neighbours' edges.
-        for (int r = std::max(0, r_[f] - 1); r <= std::min(curves_[f].hi, r_[f] + 1); ++r) {
-          const double cost = local_cost(f, r, lambda);
-          if (cost < best_cost) best_cost = cost, best = r;
-        }
-        r_[f] = uint8_t(best);
+      for (uint32_t k = 0; k < colours; ++k) {
+        const uint32_t first = colour_first_[k], step = uint32_t(sweep) * colours + k + 1;
+        parallel_for(colour_first_[k + 1] - first, kGrain, threads_, [&](size_t begin, size_t end) {
+          std::vector<Side> scratch;
+          for (size_t i = first + begin; i < first + end; ++i) sweep_face(i, lambda, step, sweep > 0 ? step - colours : 0, scratch);
+        });
       }
-    *samples = double(count_samples(mesh_, r_.data()));
-    double error = 0;
-    for (size_t f = 0; f < F; ++f) error += face_total(f, r_[f], size_t(-1), 0);
+    return tally(samples);
+  }
+  // The estimated squared error of the current levels; writes their sample count (count_samples).
+  double tally(double* samples) const {
+    const size_t P = face_.size(), chunks = (P + kGrain - 1) / kGrain;
+    std::vector<double> errors(chunks, 0.0);
+    std::vector<uint64_t> counts(chunks, 0);
+    parallel_for(P, kGrain, threads_, [&](size_t begin, size_t end) {
+      double error = 0;
+      uint64_t count = 0;
+      for (size_t i = begin; i < end; ++i) error += face_tally(i, &count);
+      errors[begin / kGrain] = error, counts[begin / kGrain] = count;
+    });
+    // Inert faces add their flat error and no samples (their edges sit at r = 0).
+    double error = inert_error_;
+    uint64_t count = mesh_.vertex_count;
+    for (size_t c = 0; c < chunks; ++c) error += errors[c], count += counts[c];
+    *samples = double(count);
     return error;
   }
 
  private:
+  // Positions per chunk of every pass (fixed: the sums do not depend on the thread count).
+  static constexpr size_t kGrain = 4096;
+  enum Kind : uint8_t { kInert, kFree, kHeld };
+  // What a face's neighbours read of it.
+  struct Info {
+    uint32_t position;  // in the compact arrays (inert faces: none)
+    uint8_t hi, measured, size;
+    Kind kind;
+  };
+  // A neighbour on one of the edges of the face a sweep moves, with the error its edge adds.
+  struct Side {
+    uint32_t position, size, k;
+    int r, measured;
+  };
 
-  // Level of face f's edge k when f sits at r, with face `skip` (if any) at `skip_r`.
-  int edge_level(size_t f, uint32_t k, int r, size_t skip, int skip_r) const {
-    const uint32_t e = mesh_.face_edges[mesh_.face_first[f] + k];
-    int level = r;
-    for (uint32_t s = mesh_.edge_side_first[e]; s < mesh_.edge_side_first[e + 1]; ++s) {
-      const size_t g = mesh_.edge_sides[s] / 4;
-      if (g == f) continue;
-      level = std::min(level, g == skip ? skip_r : int(r_[g]));
-    }
-    return level;
+  // Calls fn(g * 4 + kg) for each other side of edge k of the face at position i.
+  static constexpr uint32_t kNone = ~0u, kMany = ~0u - 1;  // other_: no other side, several
+  template <class Fn>
+  void for_each_other(size_t i, uint32_t k, Fn&& fn) const {
+    const uint32_t o = other_[corner_first_[i] + k];
+    if (o == kNone) return;
+    if (o != kMany) return fn(o);
+    const uint32_t f = face_[i], e = mesh_.face_edges[mesh_.face_first[f] + k];
+    for (uint32_t s = mesh_.edge_side_first[e]; s < mesh_.edge_side_first[e + 1]; ++s)
+      if (mesh_.edge_sides[s] / 4 != f) fn(mesh_.edge_sides[s]);
   }
-  // Face f's estimated error at level r, its edges at the levels the neighbours give them.
-  double face_total(size_t f, int r, size_t skip, int skip_r) const {
-    const FaceCurve& c = curves_[f];
-    const uint32_t size = mesh_.face_size(f);
-    double e = c.error[std::min(r, c.hi)];
-    if (r <= c.hi)
-      for (uint32_t k = 0; k < size; ++k) e += c.extra(r, edge_level(f, k, r, skip, skip_r), k, size);
+  // FaceCurve::extra of the face at position i (of `size` corners) at level r with edge k at e.
+  double extra(size_t i, uint32_t size, int measured, int r, int e, uint32_t k) const {
+    r = std::min(r, measured);
+    if (e >= r) return 0.0;
+    return extras_[extra_first_[i] + (size_t(r) * (r - 1) / 2 + size_t(e)) * size + k];
+  }
+  // The per-face choice at position i: the level minimising the face's error plus lambda x its
+  // own samples.
+  int own_choice(size_t i, double lambda) const {
+    const double* e = &error_[error_first_[i]];
+    const double* w = own_samples_[corner_first_[i + 1] - corner_first_[i] - 3];
+    const int hi = int(error_first_[i + 1] - error_first_[i]) - 1;
+    int best = 0;
+    double best_cost = INFINITY;
+    for (int r = 0; r <= hi; ++r) {
+      const double cost = e[r] + lambda * w[r];
+      if (cost < best_cost) best_cost = cost, best = r;
+    }
+    return best;
+  }
+  // The estimated error of the face at position i with its edges at the levels of their faces;
+  // adds its interior's samples and those of the edges it is the first side of to *count.
+  double face_tally(size_t i, uint64_t* count) const {
+    const uint32_t f = face_[i], first = corner_first_[i], size = corner_first_[i + 1] - first;
+    const int r = r_[f], hi = info_[f].hi;
+    double e = error_[error_first_[i] + std::min(r, hi)];
+    uint64_t n = interior_count(size, level_segments(r));
+    for (uint32_t k = 0; k < size; ++k) {
+      int level = r;
+      for_each_other(i, k, [&](uint32_t side) { level = std::min<int>(level, r_[side / 4]); });
+      if (r <= hi) e += extra(i, size, info_[f].measured, r, level, k);
+      if (owner_[first + k]) n += level_segments(level) - 1;
+    }
+    *count += n;
     return e;
   }
-  // What depends on face f's level: its own error, its neighbours' errors and the samples of its
-  // interior and edges, at price lambda.
-  double local_cost(size_t f, int r, double lambda) const {
-    const uint32_t size = mesh_.face_size(f);
-    double cost = face_total(f, r, size_t(-1), 0) + lambda * double(interior_count(size, level_segments(r)));
+  // One step of coordinate descent on the face at position i: of its level and the two beside
+  // it, the one with the lowest error of the face and its edge neighbours plus lambda x the
+  // samples of its interior and edges (what does not depend on its level is left out). One level
+  // up or down per sweep: the per-face choice is already near. `step` counts the colours swept in
+  // this solve; `previous` (0: none) is the step this face was last visited at: where neither it
+  // nor a neighbour moved since, it would choose as then, to stay.
+  void sweep_face(size_t i, double lambda, uint32_t step, uint32_t previous, std::vector<Side>& sides) {
+    const uint32_t f = face_[i], first = corner_first_[i], size = corner_first_[i + 1] - first;
+    const double* error = &error_[error_first_[i]];
+    // Per edge: the lowest level of the other faces on it, and those of them whose error depends
+    // on the edge's level (measured below their level, at most their cap).
+    int lowest[4];
+    size_t side_end[4];
+    sides.clear();
+    bool changed = previous == 0 || moved_[f] == previous;
     for (uint32_t k = 0; k < size; ++k) {
-      const uint32_t e = mesh_.face_edges[mesh_.face_first[f] + k];
-      const int level = edge_level(f, k, r, size_t(-1), 0);
-      cost += lambda * double(level_segments(level) - 1);
-      for (uint32_t s = mesh_.edge_side_first[e]; s < mesh_.edge_side_first[e + 1]; ++s) {
-        const size_t g = mesh_.edge_sides[s] / 4;
-        if (g != f) cost += face_total(g, r_[g], f, r);
-      }
+      int level = kMaxLevel;
+      for_each_other(i, k, [&](uint32_t side) {
+        changed |= moved_[side / 4] > previous;
+        const Info& info = info_[side / 4];
+        const int rg = r_[side / 4], mg = std::min<int>(rg, info.measured);
+        level = std::min(level, rg);
+        if (mg > 0 && rg <= info.hi) sides.push_back(Side{info.position, info.size, side % 4, rg, mg});
+      });
+      lowest[k] = level, side_end[k] = sides.size();
     }
-    return cost;
+    if (!changed) return;
+    const int r0 = r_[f], hi = info_[f].hi, measured = info_[f].measured;
+    int best = r0;
+    double best_cost = INFINITY;
+    for (int r = std::max(0, r0 - 1); r <= std::min(hi, r0 + 1); ++r) {
+      double cost = error[r] + lambda * double(interior_count(size, level_segments(r)));
+      size_t s = 0;
+      for (uint32_t k = 0; k < size; ++k) {
+        const int level = std::min(r, lowest[k]);
+        cost += extra(i, size, measured, r, level, k) + lambda * double(level_segments(level) - 1);
+        for (; s < side_end[k]; ++s)
+          if (level < sides[s].measured) cost += extra(sides[s].position, sides[s].size, sides[s].measured, sides[s].r, level, sides[s].k);
+      }
+      if (cost < best_cost) best_cost = cost, best = r;
+    }
+    if (best != r0) r_[f] = uint8_t(best), moved_[f] = step;
   }
 
   const Mesh& mesh_;
-  const std::vector<FaceCurve>& curves_;
-  const std::vector<int>& held_;
-  std::vector<uint8_t> r_;
-  double texels_ = 0;
+  int threads_;
+  std::vector<uint8_t> r_;                 // per face: its level
+  std::vector<uint32_t> moved_;            // per face: the sweep step it last moved at (0: none)
+  std::vector<Info> info_;                 // per face
+  std::vector<uint32_t> face_;             // per position: the face
+  std::vector<uint32_t> colour_first_;     // the free faces' positions, colour by colour
+  std::vector<uint32_t> corner_first_;     // per position, into other_ and owner_
+  std::vector<uint32_t> error_first_;      // per position, into error_ (hi + 1 levels)
+  std::vector<double> error_;
+  std::vector<size_t> extra_first_;        // per position, into extras_
+  std::vector<double> extras_;             // FaceCurve::extra(r, e, k) for 1 <= r <= measured, e < r
+  std::vector<uint32_t> other_;            // per position corner: the other side g * 4 + k of its edge
+  std::vector<uint8_t> owner_;             // per position corner: its edge's first side
+  double own_samples_[2][kMaxLevel + 1];
+  double texels_ = 0, inert_error_ = 0;
 };
 
 }  // namespace
@@ -641,24 +840,31 @@ void choose_levels_with_progress(const Mesh& mesh, const Image* images, size_t i
   // small face is judged on).
   std::vector<int> held(F, -1);
   std::vector<uint8_t> top(F, 0);  // each face's highest level: its cap, or the level it is held at
+  constexpr size_t kChunk = 4096;   // fixed chunks: the sum below does not depend on the threads
+  std::vector<double> judged((F + kChunk - 1) / kChunk, 0.0);
+  parallel_for(F, kChunk, o.threads, [&](size_t begin, size_t end) {
+    double sum = 0;
+    for (size_t f = begin; f < end; ++f) {
+      const FaceCurve& c = curves[f];
+      if (c.unknown || (o.policy == Policy::Auto && o.density_scale > 1 && c.texels < kJudgedTexels))
+        held[f] = density_level(mesh, f, images[mesh.face_image[f]], o), top[f] = uint8_t(held[f]);
+      else
+        sum += std::max(c.texels, kJudgedTexels), top[f] = uint8_t(c.hi);
+    }
+    judged[begin / kChunk] = sum;
+  });
   double judged_texels = 0;
-  for (size_t f = 0; f < F; ++f) {
-    const FaceCurve& c = curves[f];
-    if (c.unknown || (o.policy == Policy::Auto && o.density_scale > 1 && c.texels < kJudgedTexels))
-      held[f] = density_level(mesh, f, images[mesh.face_image[f]], o), top[f] = uint8_t(held[f]);
-    else
-      judged_texels += std::max(c.texels, kJudgedTexels), top[f] = uint8_t(c.hi);
-  }
-  Allocation alloc(mesh, curves, held);
+  for (const double t : judged) judged_texels += t;
+  Allocation alloc(mesh, curves, held, o.threads);
   // The estimate's squared error against texture_error's on the area result, measured on spot
   // and blub (bench/allocation.py prints both): kCalibration x estimate = measured.
   const double budget = o.target_rmse * o.target_rmse * 3.0 * alloc.texels() / kCalibration;
   // Auto's budget counts the judged faces' texels; the held faces' samples come on top.
   double max_samples = INFINITY;
   if (o.policy == Policy::Auto) {
-    std::vector<uint8_t> only_held(F, 0);
-    for (size_t f = 0; f < F; ++f) only_held[f] = uint8_t(std::max(held[f], 0));
-    max_samples = o.sample_budget * judged_texels + double(count_samples(mesh, only_held.data()));
+    double held_samples;  // the held faces at their levels, the others at r = 0 (before any solve)
+    alloc.tally(&held_samples);
+    max_samples = o.sample_budget * judged_texels + held_samples;
   }
   // Bisection on log lambda: the largest price (fewest samples) whose estimate meets the target
   // and, for Auto, the smallest whose samples fit the budget; the larger of the two wins.
