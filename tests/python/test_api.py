@@ -280,6 +280,30 @@ def test_threads_do_not_change_results():
         assert np.array_equal(a, b)
 
 
+def test_level_choice_does_not_depend_on_threads():
+    # 32,768 triangles on a texture that is faint noise on its left third, a smooth gradient in
+    # the middle and flat on the right: more faces per sweep colour than one chunk of the
+    # allocation (4096, cpp/src/levels.cpp), faces left out as inert (flat) beside moving ones,
+    # several levels.
+    positions, sizes, corners, uvs = grid(128)
+    mesh = mc.Mesh(positions, sizes, corners, uvs)
+    px = np.full((768, 768, 3), 90, np.uint8)
+    px[:, :256] = 120 + noise_image(256, 768, seed=5) // 16
+    u = np.linspace(0, 1, 256, dtype=np.float32)
+    px[:, 256:512, 0] = (40 + 180 * u * u).astype(np.uint8)
+    px[:, 256:512, 1] = (200 - 150 * np.sqrt(u)).astype(np.uint8)
+    image = mc.Image(px)
+    for res in ("auto", "rmse:1"):
+        levels = []
+        for threads in (1, 2, 3):
+            options = mc.SampleOptions(threads=threads)
+            options.resolution = res
+            levels.append(np.asarray(mc._core._choose_levels(mesh, [image], options)))
+        assert np.count_nonzero(np.bincount(levels[0])) >= 3, (res, np.bincount(levels[0]))
+        for other in levels[1:]:
+            assert np.array_equal(levels[0], other), res
+
+
 def test_texture_error_of_exact_colors_is_zero():
     positions, sizes, corners, uvs = grid(3, uv_scale=0.5, uv_offset=0.25)
     mesh = mc.Mesh(positions, sizes, corners, uvs)
