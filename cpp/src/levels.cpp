@@ -482,15 +482,17 @@ FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi, do
 // the per-face choice a few sweeps of coordinate descent (ICM, Besag 1986) move each face to its
 // best level given its neighbours, counting what its level does to their shared edges.
 //
-// Speed (issue 13 goal 6, 1M triangles on 4096^2: this took about 5 of the 9 s of sampling, on
-// one thread). Every pass is a parallel_for over fixed chunks, its sums made per chunk and added
-// in chunk order, so the levels do not depend on the thread count. The sweeps go colour by colour
-// (a greedy colouring in face order, faces sharing an edge in different colours): a face's best
-// level depends only on the faces sharing its edges, so the faces of one colour move
-// independently. Faces whose error is the same at every level, with neighbours alike (inert: 88%
-// of that grid), sit at r = 0 at every price: they are counted once and left out. The others are
-// kept in compact arrays, colour by colour, each with its error curve and its FaceCurve::extra
-// table (reading the FaceCurves themselves in the sweeps was most of their time: perf).
+// Speed (issue 13 goal 6, bench/scale.py's 1M triangles on 4096^2: this took about 5 of the 9 s
+// of sampling, on one thread; now 0.15 s on 2 threads, 0.23 s on 1, in the quietest run; that
+// grid with noise on every face, none inert, 10 s against 41 s). Every pass is a parallel_for
+// over fixed chunks, its sums made per chunk and added in chunk order, so the levels do not
+// depend on the thread count. The sweeps go colour by colour (a greedy colouring in face order,
+// faces sharing an edge in different colours): a face's best level depends only on the faces
+// sharing its edges, so the faces of one colour move independently. Faces whose error is the
+// same at every level, with neighbours alike (inert: 88% of that grid), sit at r = 0 at every
+// price: they are counted once and left out. The others are kept in compact arrays, colour by
+// colour, each with its error curve and its FaceCurve::extra table (reading the FaceCurves
+// themselves in the sweeps was most of their time: perf).
 class Allocation {
  public:
   static constexpr int kSweeps = 2;
