@@ -780,7 +780,7 @@ class Allocation {
         const uint32_t size = info_[f].size;
         const FaceCurve& curve = curves[f];
         std::copy(curve.error.begin(), curve.error.end(), error_.begin() + error_first_[i]);
-        double* extra = &extras_[extra_first_[i]];
+        double* extra = extras_.data() + extra_first_[i];  // data(): the position may be one past the end (no extras)
         for (int r = 1; r <= info_[f].measured; ++r)
           for (int e = 0; e < r; ++e)
             for (uint32_t k = 0; k < size; ++k) *extra++ = curve.extra(r, e, k, size);
