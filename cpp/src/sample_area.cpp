@@ -31,6 +31,12 @@ struct Scratch {
     if (n > size) data.reset(new float[n]), size = n;
     return data.get();
   }
+  // Frees a buffer past `keep` floats: a per-thread scratch outlives the call on the calling
+  // thread, and one face at the top level (r = 10: 525 k slots, 36 bytes each over the three: 19 MB)
+  // should not stay held by the host process after it.
+  void trim(size_t keep) {
+    if (size > keep) data.reset(), size = 0;
+  }
 };
 
 // integrate_face's residual integrals on a triangle whose footprint lies inside the image
@@ -333,6 +339,9 @@ std::vector<float> sample_area(SampleContext& ctx, std::vector<float>* residual,
         }
     }
     counts[begin / grain] = total(changed);
+    // Kept for the next chunk up to a face at r = 9 (131 k slots, ~4.7 MB over the three).
+    constexpr size_t kKeepSlots = size_t(1) << 17;
+    base.trim(4 * kKeepSlots), num.trim(4 * kKeepSlots), den.trim(kKeepSlots);
   }, &ctx.progress);
   ctx.progress.check();
   // The seam samples: r and mass over [0, NB), then the same Jacobi step as the interior's.
