@@ -45,28 +45,11 @@ inline float srgb8_lookup(const float* table, float v) {
   const int i = int(x);
   return table[i] + (x - float(i)) * (table[i + 1] - table[i]);
 }
-inline float srgb8_fast(float v) { return srgb8_lookup(srgb8_table(), v); }
 
-// Squared difference summed over RGB between a source texel already on the 8-bit sRGB scale and
-// a linear premultiplied RGBA value (the estimate's version of ErrorSum::add), `table` being
-// srgb8_table().
-inline double srgb_error(const float* table, const float* source_srgb8, const float* rgba) {
-  const float a = rgba[3];
-  double sum = 0;
-  for (int c = 0; c < 3; ++c) {
-    // x / 1 is x exactly: an opaque value skips the division.
-    const float straight = a == 1.0f ? rgba[c] : a > 1e-6f ? rgba[c] / a : 0.0f;
-    const double d = double(source_srgb8[c]) - srgb8_lookup(table, std::clamp(straight, 0.0f, 1.0f));
-    sum += d * d;
-  }
-  return sum;
-}
-inline double srgb_error(const float* source_srgb8, const float* rgba) {
-  return srgb_error(srgb8_table(), source_srgb8, rgba);
-}
-
-// The same on the code scale (non-color data: a tangent normal map's decoded object-space codes,
-// measured as ErrorSum::add_codes does), the source already straight codes in [0, 255].
+// Squared difference summed over RGB on the code scale between a source texel already in straight
+// codes [0, 255] and a linear premultiplied RGBA value (non-color data: a tangent normal map's
+// decoded object-space codes, measured as ErrorSum::add_codes does; the sRGB-scale twin is the
+// estimate's srgb_error4 in levels.cpp).
 inline double code_error(const float* source_code8, const float* rgba) {
   float v[3];
   to_code8(rgba, v);

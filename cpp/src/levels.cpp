@@ -331,8 +331,10 @@ inline f4 clamp01(f4 v) {
   return (f4)bits;
 }
 
-// srgb_error(table, source, rgba) of rgba as one vector: the three divisions by alpha as one
-// vector division (the same IEEE quotients, lane by lane).
+// Squared difference summed over RGB between a source texel already on the 8-bit sRGB scale and
+// a linear premultiplied RGBA value (the estimate's version of ErrorSum::add), `table` being
+// srgb8_table(); the three divisions by alpha as one vector division (an opaque value, x / 1 = x
+// exactly, skips it).
 inline double srgb_error4(const float* table, const float* source_srgb8, f4 rgba) {
   const float a = rgba[3];
   const f4 straight = a == 1.0f ? rgba : a > 1e-6f ? rgba / a : f4{0, 0, 0, 0};
