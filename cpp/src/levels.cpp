@@ -68,25 +68,48 @@ constexpr int kRefinements = 8;
 // What the allocation knows of one face: its estimated squared error (sum over the face's texels
 // and RGB channels, 8-bit sRGB scale, each texel weighted by the texels it stands for) at every
 // level r <= hi with every edge at r, plus what coarsening one edge k to level e < r adds, measured
-// for e = r - 1 and r - 2 (edge_extra[(r * kEdgeLevels + r - e - 1) * size + k]) on the levels
-// r <= measured, and the covered texels. Levels above `measured` were not measured: the face was
-// already represented there (face_curve's early stop), so they repeat level `measured`.
+// for e = r - 1 and r - 2 on the levels 1 <= r <= measured, and the covered texels. Levels above
+// `measured` were not measured: the face was already represented there (face_curve's early stop),
+// so they repeat level `measured`.
+//
+// Stored flat (Curves): per face a FaceCurve head; a face measured above r = 0 keeps
+// error[0..measured] and then its edge table (row r - 1 of kEdgeLevels x size for r = 1..measured)
+// in its chunk's array. A face measured only at r = 0 (88% of bench/scale.py's 1M-triangle grid)
+// keeps its one error in the head: the 2M small vectors the curves were before cost 0.1-0.4 s
+// only to free on that grid (one thread).
 struct FaceCurve {
-  int hi = 0;
-  int measured = 0;
-  bool unknown = false;  // texels covered but none visited: kept at the density level
   double texels = 0;
-  std::vector<double> error;       // hi + 1
-  std::vector<double> edge_extra;  // (measured + 1) x kEdgeLevels x size
+  double error0 = 0;   // error at r = 0 (measured == 0: at every level)
+  uint32_t first = 0;  // measured > 0: where its values start in its chunk's array
+  uint8_t hi = 0;
+  uint8_t measured = 0;
+  bool unknown = false;  // texels covered but none visited: kept at the density level
+};
+
+// The curves of a mesh's faces: heads per face, values per chunk of kChunk faces (each chunk
+// filled by one worker, in face order).
+struct Curves {
+  static constexpr size_t kChunk = 64;
+  std::vector<FaceCurve> head;
+  std::vector<std::vector<double>> values;  // per chunk
+  explicit Curves(size_t faces) : head(faces), values((faces + kChunk - 1) / kChunk) {}
+  // Face f's error at level r <= hi.
+  double error(size_t f, int r) const {
+    const FaceCurve& c = head[f];
+    if (c.measured == 0) return c.error0;
+    return values[f / kChunk][c.first + size_t(std::min<int>(r, c.measured))];
+  }
   // Edges more than kEdgeLevels below the face are not measured (each costs a pass over the
   // texels along the edge): their cost is extrapolated, doubling per level (a blend over twice
   // the span; pessimistic for steps, about right for smooth content).
-  double extra(int r, int e, uint32_t k, uint32_t size) const {
-    r = std::min(r, measured);
+  double extra(size_t f, int r, int e, uint32_t k, uint32_t size) const {
+    const FaceCurve& c = head[f];
+    r = std::min<int>(r, c.measured);
     if (e >= r) return 0.0;
     const int m = std::max(e, r - kEdgeLevels);
+    const double* table = values[f / kChunk].data() + c.first + c.measured + 1;
     // x 2^(m - e) as a product (exact, as ldexp; ldexp is a libm call: 4% of auto on a 100k-face grid).
-    return edge_extra[(size_t(r) * kEdgeLevels + (r - m - 1)) * size + k] * double(uint32_t(1) << (m - e));
+    return table[(size_t(r - 1) * kEdgeLevels + (r - m - 1)) * size + k] * double(uint32_t(1) << (m - e));
   }
 };
 
@@ -373,6 +396,7 @@ struct CurveScratch {
   std::vector<float> val, num, den, share;
   std::vector<float> value, error;  // per plan cell: the interpolated value and its error
   std::vector<SeamSide> seams;
+  std::vector<double> curve, edge_extra;  // the face's error per level and its edge table
 };
 
 // Squared error per covered texel (8-bit scale, summed over RGB) below which a level always
@@ -403,11 +427,12 @@ double represented_error(const SampleOptions& o) {
 // level of its faces) replaces the edge's slots by the linear blend of the slots at the coarse
 // positions; what that adds is measured per edge, on the texels of the cells touching it. Levels
 // are measured upwards and stop at the first whose error is below `represented` per texel.
+// Returns the face's head; a face measured above r = 0 appends its values to `values` (Curves).
 FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi, double represented,
-                     const JudgedPlans& judged_plans, CurveScratch& sc) {
+                     const JudgedPlans& judged_plans, CurveScratch& sc, std::vector<double>& values) {
   const Image& image = images[mesh.face_image[f]];
   FaceCurve out;
-  out.hi = hi;
+  out.hi = uint8_t(hi);
   const uint32_t size = mesh.face_size(f);
   // A tangent normal map is estimated on what the samplers store and texture_error measures: every
   // texel and tap decoded with the face's tangent frame at its position, errors on the code scale.
@@ -488,15 +513,12 @@ FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi, do
   // Past about two lattice cells per covered texel (or judged point) the reconstruction gains
   // nothing the estimate could see, and each level costs 4x the previous one.
   if (out.texels > 0) hi = std::min(hi, int(std::ceil(0.5 * std::log2(2.0 * std::max(out.texels, quadrature)))) + 1);
-  out.hi = hi;
-  out.error.assign(hi + 1, 0.0);
+  out.hi = uint8_t(hi);
   if (n == 0) {
     // No texel centre inside (a sliver, e.g. Solidify's rims): nothing says it is flat, and at
     // r = 0 it would hold its neighbours' shared edges down (array_solidify under auto rendered
     // 36.2 / 30.8 dB, with this 52.3 / 54.7), so it keeps its density level.
     out.unknown = true;
-    out.measured = 0;
-    out.edge_extra.assign(size_t(kEdgeLevels) * size, 0.0);
     return out;
   }
   auto tap = [&](uint32_t i, uint32_t j, uint32_t S, float* dst) {
@@ -526,7 +548,10 @@ FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi, do
       if (seam) seams.push_back({k, g, kg, same});
     }
   }
-  std::vector<double> edge_extra(size_t(hi + 1) * kEdgeLevels * size, 0.0);
+  std::vector<double>& curve = sc.curve;  // error per level
+  curve.assign(size_t(hi) + 1, 0.0);
+  std::vector<double>& edge_extra = sc.edge_extra;  // (r * kEdgeLevels + r - e - 1) * size + k
+  edge_extra.assign(size_t(hi + 1) * kEdgeLevels * size, 0.0);
   int r = 0;
   for (; r <= hi; ++r) {
     const uint32_t S = level_segments(r);
@@ -634,7 +659,7 @@ FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi, do
       sc.error[ic] = error;
       sum += error;
     }
-    out.error[r] = wr * sum;
+    curve[r] = wr * sum;
     // Edge k at level e < r (LevelPlan::moves): what the blends add at the cells they change.
     for (uint32_t k = 0; k < size && r > 0; ++k)
       for (int el = std::max(0, r - kEdgeLevels); el < r; ++el) {
@@ -654,12 +679,17 @@ FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi, do
         }
         edge_extra[(size_t(r) * kEdgeLevels + d) * size + k] = std::max(0.0, wr * extra);
       }
-    if (out.error[r] <= represented * out.texels) break;
+    if (curve[r] <= represented * out.texels) break;
   }
-  out.measured = std::min(r, hi);
-  for (int l = out.measured + 1; l <= hi; ++l) out.error[l] = out.error[out.measured];
-  edge_extra.resize(size_t(out.measured + 1) * kEdgeLevels * size);
-  out.edge_extra = std::move(edge_extra);
+  out.measured = uint8_t(std::min(r, hi));
+  out.error0 = curve[0];
+  if (out.measured > 0) {
+    // error[0..measured], then the edge rows of r = 1..measured (row 0 is never read).
+    out.first = uint32_t(values.size());
+    values.insert(values.end(), curve.begin(), curve.begin() + out.measured + 1);
+    values.insert(values.end(), edge_extra.begin() + kEdgeLevels * size,
+                  edge_extra.begin() + ptrdiff_t(out.measured + 1) * kEdgeLevels * size);
+  }
   return out;
 }
 
@@ -688,7 +718,7 @@ class Allocation {
   // held[f] >= 0: face f sits at that level whatever the price (the faces the estimate cannot
   // judge: no texel centre inside). `threads` as SampleOptions::threads. Until the first solve
   // the free faces sit at r = 0 and the held ones at their levels.
-  Allocation(const Mesh& mesh, const std::vector<FaceCurve>& curves, const std::vector<int>& held, int threads)
+  Allocation(const Mesh& mesh, const Curves& curves, const std::vector<int>& held, int threads)
       : mesh_(mesh), threads_(threads) {
     const size_t F = mesh.face_count(), E = mesh.edge_count(), chunks = (F + kGrain - 1) / kGrain;
     std::vector<double> sums(chunks, 0.0), flat_error(F, 0.0);
@@ -698,12 +728,12 @@ class Allocation {
     parallel_for(F, kGrain, threads, [&](size_t begin, size_t end) {
       double texels = 0;
       for (size_t f = begin; f < end; ++f) {
-        const FaceCurve& c = curves[f];
+        const FaceCurve& c = curves.head[f];
         texels += c.texels;
         info_[f] = Info{0, uint8_t(c.hi), uint8_t(std::min(c.measured, c.hi)), uint8_t(mesh.face_size(f)),
                         held[f] >= 0 ? kHeld : kFree};
         if (held[f] >= 0) r_[f] = uint8_t(held[f]);
-        else if (c.measured == 0) flat_error[f] = c.error[0];
+        else if (c.measured == 0) flat_error[f] = c.error0;
       }
       sums[begin / kGrain] = texels;
     });
@@ -780,12 +810,11 @@ class Allocation {
         if (info_[f].kind == kInert) continue;
         const size_t i = info_[f].position;
         const uint32_t size = info_[f].size;
-        const FaceCurve& curve = curves[f];
-        std::copy(curve.error.begin(), curve.error.end(), error_.begin() + error_first_[i]);
+        for (int r = 0; r <= info_[f].hi; ++r) error_[error_first_[i] + r] = curves.error(f, r);
         double* extra = extras_.data() + extra_first_[i];  // data(): the position may be one past the end (no extras)
         for (int r = 1; r <= info_[f].measured; ++r)
           for (int e = 0; e < r; ++e)
-            for (uint32_t k = 0; k < size; ++k) *extra++ = curve.extra(r, e, k, size);
+            for (uint32_t k = 0; k < size; ++k) *extra++ = curves.extra(f, r, e, k, size);
         for (uint32_t k = 0; k < size; ++k) {
           const uint32_t e = mesh.face_edges[mesh.face_first[f] + k], c = corner_first_[i] + k;
           uint32_t n = 0, other = kNone;
@@ -1013,15 +1042,17 @@ void choose_levels_with_progress(const Mesh& mesh, const Image* images, size_t i
   progress.report(0, 1);  // a first call (and a chance to cancel) before any face is measured
   progress.check();
   // Each face's curve depends on that face only, so the chunking does not change the result.
-  std::vector<FaceCurve> curves(F);
+  Curves curves(F);
   const JudgedPlans judged_plans;
-  // Chunks of 64 faces: the scratch (and its lattice-sized arrays) is made once per chunk.
-  parallel_for(F, 64, o.threads, [&](size_t begin, size_t end) {
+  // Chunks of Curves::kChunk faces: the scratch (and its lattice-sized arrays) is made once per
+  // chunk, and the chunk's values go to its own array.
+  parallel_for(F, Curves::kChunk, o.threads, [&](size_t begin, size_t end) {
     CurveScratch scratch;
     const double represented = represented_error(o);
+    std::vector<double>& values = curves.values[begin / Curves::kChunk];
     for (size_t f = begin; f < end && !progress.cancelled(); ++f) {
       const Image& image = images[mesh.face_image[f]];
-      curves[f] = face_curve(mesh, f, images, density_level(mesh, f, image, o), represented, judged_plans, scratch);
+      curves.head[f] = face_curve(mesh, f, images, density_level(mesh, f, image, o), represented, judged_plans, scratch, values);
     }
   }, &progress);
   progress.check();
@@ -1038,7 +1069,7 @@ void choose_levels_with_progress(const Mesh& mesh, const Image* images, size_t i
   parallel_for(F, kChunk, o.threads, [&](size_t begin, size_t end) {
     double sum = 0;
     for (size_t f = begin; f < end; ++f) {
-      const FaceCurve& c = curves[f];
+      const FaceCurve& c = curves.head[f];
       if (c.unknown || (o.policy == Policy::Auto && o.density_scale > 1 && c.texels < kJudgedTexels))
         held[f] = density_level(mesh, f, images[mesh.face_image[f]], o), top[f] = uint8_t(held[f]);
       else
