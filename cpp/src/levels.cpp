@@ -358,12 +358,31 @@ inline f4 clamp01(f4 v) {
 // a linear premultiplied RGBA value (the estimate's version of ErrorSum::add), `table` being
 // srgb8_table(); the three divisions by alpha as one vector division (an opaque value, x / 1 = x
 // exactly, skips it).
+// srgb8_lookup(table, std::clamp(v[c], 0, 1)) of lanes c = 0..2 (lane 3: 0), the arithmetic
+// in 4 lanes and only the table reads one by one (the lookups were a fifth of the estimate on a
+// quarter of bench/scale.py's 1M-triangle grid, callgrind; the same operations per lane, so the
+// same values).
+inline f4 srgb8_lookup3(const float* table, f4 v) {
+  typedef int32_t i4 __attribute__((vector_size(16)));
+  v = clamp01(v);
+  const i4 positive = v > 0, saturated = v >= 1;  // NaN: neither
+  const f4 x = v * 4096.0f;
+  // Lanes the table does not serve read entry 0 (the conversion of NaN would be out of range).
+  const i4 i = __builtin_convertvector(x, i4) & positive & ~saturated;
+  const f4 lo = {table[i[0]], table[i[1]], table[i[2]], 0}, hi = {table[i[0] + 1], table[i[1] + 1], table[i[2] + 1], 0};
+  const f4 looked = lo + (x - __builtin_convertvector(i, f4)) * (hi - lo);
+  const f4 full = {255.0f, 255.0f, 255.0f, 255.0f};
+  const i4 bits = (((i4)looked & ~saturated) | ((i4)full & saturated)) & positive & i4{-1, -1, -1, 0};
+  return (f4)bits;
+}
+
 inline double srgb_error4(const float* table, const float* source_srgb8, f4 rgba) {
   const float a = rgba[3];
   const f4 straight = a == 1.0f ? rgba : a > 1e-6f ? rgba / a : f4{0, 0, 0, 0};
+  const f4 looked = srgb8_lookup3(table, straight);
   double sum = 0;
   for (int c = 0; c < 3; ++c) {
-    const double d = double(source_srgb8[c]) - srgb8_lookup(table, std::clamp(float(straight[c]), 0.0f, 1.0f));
+    const double d = double(source_srgb8[c]) - double(looked[c]);
     sum += d * d;
   }
   return sum;
@@ -387,6 +406,7 @@ struct CurveScratch {
     std::vector<float> tap;
   };
   std::vector<float> pos, lin, srgb;
+  std::vector<size_t> at;  // per covered texel centre: its texel's offset in the image
   std::vector<uint8_t> encoded;  // srgb[3 t ..] computed (on first use: a face that stops at
                                  // r = 0 reads one point in n / 16 there)
   LevelPlan plan;                // a face of texels' plan of the current level
@@ -441,18 +461,14 @@ FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi, do
   std::vector<float>& pos = sc.pos;
   std::vector<float>& lin = sc.lin;
   std::vector<float>& srgb = sc.srgb;
-  pos.clear(), lin.clear();
-  // One point of the estimate: its face coordinates and its value (decoded for a normal map).
-  // Its value on the error's scale is computed where a level first reads it (encode).
-  auto add_point = [&](float x, float y, float* t) {
-    if (normal_map) decode_tangent_normal(tangents, x, y, t);
-    pos.push_back(x), pos.push_back(y);
-    for (int c = 0; c < 4; ++c) lin.push_back(t[c]);
-  };
+  std::vector<size_t>& at = sc.at;
+  pos.clear(), lin.clear(), at.clear();
+  // The covered texel centres: their face coordinates and where their texels lie (read below
+  // only where the face is not judged: on bench/scale.py's 1M-triangle grid nearly every face
+  // is, and its ~17 texels' values were read for nothing).
   const uint64_t stride = for_each_covered_texel(mesh, f, image, [&](int tx, int ty, double x, double y) {
-    const float* p = &image.texels[(size_t(ty) * image.width + tx) * 4];
-    float t[4] = {p[0], p[1], p[2], p[3]};
-    add_point(float(x), float(y), t);
+    pos.push_back(float(x)), pos.push_back(float(y));
+    at.push_back((size_t(ty) * image.width + tx) * 4);
   }, kEstimateTexels, kEstimateTexels);
   const float* table = srgb8_table();
   auto texel_error = [normal_map, table](const float* source, f4 rgba) {
@@ -486,14 +502,18 @@ FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi, do
     const std::vector<float>& points = judged_plans.pos[size - 3];
     n = points.size() / 2;
     pos.assign(points.begin(), points.end());
+    lin.resize(4 * n);  // fetched where a level first reads them (fetch_point)
+    w = out.texels / double(n);
+    quadrature = double(n);
+  } else {
+    // One point of the estimate per texel centre: its value (decoded for a normal map). Its
+    // value on the error's scale is computed where a level first reads it (encode).
     lin.resize(4 * n);
     for (size_t t = 0; t < n; ++t) {
       float* v = &lin[4 * t];
-      fetch(face_point(c, size, points[2 * t], points[2 * t + 1]), v);
-      if (normal_map) decode_tangent_normal(tangents, points[2 * t], points[2 * t + 1], v);
+      std::memcpy(v, &image.texels[at[t]], 4 * sizeof(float));
+      if (normal_map) decode_tangent_normal(tangents, pos[2 * t], pos[2 * t + 1], v);
     }
-    w = out.texels / double(n);
-    quadrature = double(n);
   }
   if (srgb.size() < 3 * n) srgb.resize(3 * n);
   sc.encoded.assign(n, 0);
@@ -506,9 +526,16 @@ FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi, do
       to_code8(v, d);
     } else {
       const float a = v[3];
-      for (int ch = 0; ch < 3; ++ch) d[ch] = srgb8_lookup(table, std::clamp(a > 1e-6f ? v[ch] / a : 0.0f, 0.0f, 1.0f));
+      const f4 looked = srgb8_lookup3(table, a > 1e-6f ? load4(v) / a : f4{0, 0, 0, 0});
+      for (int ch = 0; ch < 3; ++ch) d[ch] = looked[ch];
     }
     sc.encoded[t] = 1;
+  };
+  // A judged point's filtered value (decoded for a normal map).
+  auto fetch_point = [&](size_t t) {
+    float* v = &lin[4 * t];
+    fetch(face_point(c, size, pos[2 * t], pos[2 * t + 1]), v);
+    if (normal_map) decode_tangent_normal(tangents, pos[2 * t], pos[2 * t + 1], v);
   };
   // Past about two lattice cells per covered texel (or judged point) the reconstruction gains
   // nothing the estimate could see, and each level costs 4x the previous one.
@@ -568,6 +595,12 @@ FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi, do
     }
     const LevelPlan::Cell* cells = plan->cells.data();
     const size_t cell_count = plan->cell_count;
+    // A judged face's points are fetched (and encoded) where a level first reads them: its
+    // r = 0 reads every second one (step 2 of 36), and 88% of bench/scale.py's 1M-triangle
+    // grid stops there.
+    if (judged)
+      for (size_t ic = 0; ic < cell_count; ++ic)
+        if (const uint32_t t = cells[ic].t; !sc.encoded[t]) fetch_point(t), encode(t);
     CurveScratch::Taps& now = sc.taps[r & 1];
     const CurveScratch::Taps& before = sc.taps[(r + 1) & 1];
     now.marks.start(slots);
