@@ -354,10 +354,6 @@ inline f4 clamp01(f4 v) {
   return (f4)bits;
 }
 
-// Squared difference summed over RGB between a source texel already on the 8-bit sRGB scale and
-// a linear premultiplied RGBA value (the estimate's version of ErrorSum::add), `table` being
-// srgb8_table(); the three divisions by alpha as one vector division (an opaque value, x / 1 = x
-// exactly, skips it).
 // srgb8_lookup(table, std::clamp(v[c], 0, 1)) of lanes c = 0..2 (lane 3: 0), the arithmetic
 // in 4 lanes and only the table reads one by one (the lookups were a fifth of the estimate on a
 // quarter of bench/scale.py's 1M-triangle grid, callgrind; the same operations per lane, so the
@@ -376,6 +372,10 @@ inline f4 srgb8_lookup3(const float* table, f4 v) {
   return (f4)bits;
 }
 
+// Squared difference summed over RGB between a source texel already on the 8-bit sRGB scale and
+// a linear premultiplied RGBA value (the estimate's version of ErrorSum::add), `table` being
+// srgb8_table(); the three divisions by alpha as one vector division (an opaque value, x / 1 = x
+// exactly, skips it).
 inline double srgb_error4(const float* table, const float* source_srgb8, f4 rgba) {
   const float a = rgba[3];
   const f4 straight = a == 1.0f ? rgba : a > 1e-6f ? rgba / a : f4{0, 0, 0, 0};
