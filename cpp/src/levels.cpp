@@ -177,7 +177,6 @@ struct LevelPlan {
   };
   std::vector<Slot> slots;
   std::vector<uint32_t> edge_slots[4];  // slot at position p along edge k
-  std::vector<uint32_t> edge_cells[4];  // cells with a weighted corner strictly inside edge k
   std::vector<Moved> moved[4][kEdgeLevels];  // [k][r - e - 1]
   std::vector<Move> moves[4][kEdgeLevels];
 };
@@ -200,78 +199,88 @@ struct SlotMarks {
 };
 
 // Fills `plan` for level r of a face of `size` corners read at the n points pos (face
-// coordinates, x y interleaved), visiting every step-th point. `marks` and `slot_edge` are
-// working memory (lattice-sized).
-void build_plan(uint32_t size, int r, const float* pos, size_t n, size_t step, LevelPlan& plan, SlotMarks& marks,
-                std::vector<std::pair<uint8_t, uint32_t>>& slot_edge) {
+// coordinates, x y interleaved), visiting every step-th point. `marks` is working memory
+// (lattice-sized).
+//
+// One pass over the cells: the slots, and (on cells with a corner on the boundary, O(S) of the
+// S^2 lattice cells) each coarse edge's moves, noted while the cell is built. A pass per edge and
+// coarse level over the cells touching it, each slot's edge and position kept in a lattice-sized
+// table, cost 213 M instructions of spot's 650 M under auto (threads = 1, Release); this, 175 M
+// (the plans are the same but for the order of `slots`, which no result depends on).
+void build_plan(uint32_t size, int r, const float* pos, size_t n, size_t step, LevelPlan& plan, SlotMarks& marks) {
   const uint32_t S = level_segments(r);
   const uint64_t slots = slot_count(size, S);
   marks.start(slots);
-  if (slot_edge.size() < slots) slot_edge.resize(slots);
   const size_t cells = (n + step - 1) / step;
   if (plan.cells.size() < cells) plan.cells.resize(cells);
   plan.cell_count = cells;
   plan.slots.clear();
   plan.slots.reserve(std::min<uint64_t>(slots, 4 * cells + size * (S + 1)));
-  for (uint32_t k = 0; k < size; ++k) plan.edge_cells[k].clear();
-  for (size_t ic = 0; ic < cells; ++ic) {
-    LevelPlan::Cell& cell = plan.cells[ic];
-    const size_t t = ic * step;
-    uint32_t ci[4], cj[4];
-    cell.t = uint32_t(t);
-    cell.m = cell_weights(size, S, pos[2 * t], pos[2 * t + 1], ci, cj, cell.w);
-    unsigned touch = 0;
-    for (int k = 0; k < cell.m; ++k) {
-      const uint32_t s = uint32_t(slot_index(size, S, ci[k], cj[k]));
-      cell.s[k] = s;
-      if (!marks.test_and_mark(s)) {
-        plan.slots.push_back({s, ci[k], cj[k]});
-        // Edge k of a slot strictly inside a face edge (255: none; corners never move with an
-        // edge's level) and its position along it.
-        uint32_t edge, p = 0;
-        slot_edge[s] = {uint8_t(boundary_position(size, S, ci[k], cj[k], &edge, &p) && p != 0 ? edge : 255), p};
-      }
-      const uint8_t edge = slot_edge[s].first;
-      if (edge != 255 && cell.w[k] > 0) touch |= 1u << edge;
-    }
-    for (; touch; touch &= touch - 1) plan.edge_cells[__builtin_ctz(touch)].push_back(uint32_t(ic));
-  }
-  // Edge slots no cell uses are still needed as the ends of coarse-edge blends (at r = 0 there
-  // are only corners, all used).
+  // Edge slots first: the ends of the coarse-edge blends.
   for (uint32_t k = 0; k < size; ++k) {
     std::vector<uint32_t>& along = plan.edge_slots[k];
     along.resize(S + 1);
     for (uint32_t p = 0; p <= S; ++p) {
       uint32_t i, j;
       edge_lattice_ij(size, S, k, p, &i, &j);
-      const uint32_t s = uint32_t(slot_index(size, S, i, j));
-      along[p] = s;
-      if (r > 0 && !marks.test_and_mark(s)) plan.slots.push_back({s, i, j});
+      along[p] = uint32_t(slot_index(size, S, i, j));
     }
+    for (int d = 0; d < kEdgeLevels; ++d) plan.moved[k][d].clear(), plan.moves[k][d].clear();
   }
   // Edge k at level e < r: its slots strictly between the coarse positions (multiples of
   // q = 2^(r - e)) become blends of the slots at them. Only cells with a weighted corner there
-  // change (a corner of zero weight changes nothing).
-  for (uint32_t k = 0; k < size; ++k)
-    for (int d = 0; d < kEdgeLevels; ++d) plan.moved[k][d].clear(), plan.moves[k][d].clear();
-  for (uint32_t k = 0; k < size && r > 0; ++k)
-    for (int el = std::max(0, r - kEdgeLevels); el < r; ++el) {
-      const int d = r - el - 1;
-      const uint32_t q = 1u << (r - el);
-      std::vector<LevelPlan::Moved>& moved = plan.moved[k][d];
-      std::vector<LevelPlan::Move>& moves = plan.moves[k][d];
-      for (const uint32_t ic : plan.edge_cells[k]) {
-        const LevelPlan::Cell& cell = plan.cells[ic];
-        const uint32_t first = uint32_t(moves.size());
-        for (int kk = 0; kk < cell.m; ++kk) {
-          const auto [edge, p] = slot_edge[cell.s[kk]];
-          if (edge != k || p % q == 0 || !(cell.w[kk] > 0)) continue;
-          const uint32_t lo = p / q * q;
-          moves.push_back({uint32_t(kk), plan.edge_slots[k][lo], plan.edge_slots[k][lo + q], float(p - lo) / float(q)});
-        }
-        if (moves.size() > first) moved.push_back({uint32_t(ic), first, uint32_t(moves.size()) - first});
+  // change (a corner of zero weight changes nothing). d = r - e - 1 runs over [0, levels).
+  const int levels = std::min(r, kEdgeLevels);
+  uint32_t* stamp = marks.stamp.data();
+  const uint32_t generation = marks.generation;
+  for (size_t ic = 0; ic < cells; ++ic) {
+    LevelPlan::Cell& cell = plan.cells[ic];
+    const size_t t = ic * step;
+    uint32_t ci[4], cj[4];
+    cell.t = uint32_t(t);
+    const int m = cell_weights(size, S, pos[2 * t], pos[2 * t + 1], ci, cj, cell.w);
+    cell.m = m;
+    for (int k = 0; k < m; ++k) {
+      const uint32_t s = uint32_t(slot_index(size, S, ci[k], cj[k]));
+      cell.s[k] = s;
+      if (stamp[s] != generation) stamp[s] = generation, plan.slots.push_back({s, ci[k], cj[k]});
+    }
+    if (levels == 0) continue;
+    // Can a corner lie on the boundary? (a cell's corners span one lattice step from i0, j0)
+    const uint32_t i0 = std::min({ci[0], ci[1], ci[2]}), j0 = std::min({cj[0], cj[1], cj[2]});
+    if (i0 != 0 && j0 != 0 && (size == 3 ? i0 + j0 + 2 < S : i0 + 1 < S && j0 + 1 < S)) continue;
+    for (int kk = 0; kk < m; ++kk) {
+      if (!(cell.w[kk] > 0)) continue;
+      // boundary_position inline (a call per corner was 10 M instructions on spot)
+      const uint32_t i = ci[kk], j = cj[kk];
+      uint32_t edge, p;
+      if (j == 0) edge = 0, p = i;
+      else if (size == 3 ? i + j == S : i == S) edge = 1, p = j;
+      else if (size == 4 && j == S) edge = 2, p = S - i;
+      else if (i == 0) edge = size - 1, p = S - j;
+      else continue;
+      for (int d = 0; d < levels; ++d) {
+        const uint32_t q = 2u << d;
+        if (p % q == 0) continue;  // corners (p = 0, S) and coarse positions stay
+        const uint32_t lo = p / q * q;
+        std::vector<LevelPlan::Move>& moves = plan.moves[edge][d];
+        std::vector<LevelPlan::Moved>& moved = plan.moved[edge][d];
+        // A cell's moves on one edge and level are consecutive (the cell is built whole).
+        if (!moved.empty() && moved.back().cell == ic) ++moved.back().count;
+        else moved.push_back({uint32_t(ic), uint32_t(moves.size()), 1});
+        moves.push_back({uint32_t(kk), plan.edge_slots[edge][lo], plan.edge_slots[edge][lo + q], float(p - lo) / float(q)});
       }
     }
+  }
+  // Edge slots no cell uses are still tapped, as the ends of coarse-edge blends (at r = 0 there
+  // are only corners, all used).
+  for (uint32_t k = 0; k < size && r > 0; ++k)
+    for (uint32_t p = 0; p <= S; ++p)
+      if (const uint32_t s = plan.edge_slots[k][p]; stamp[s] != generation) {
+        uint32_t i, j;
+        edge_lattice_ij(size, S, k, p, &i, &j);
+        stamp[s] = generation, plan.slots.push_back({s, i, j});
+      }
 }
 
 // The face coordinates (x y interleaved) of the kJudgedGrid^2 points a face of few texel
@@ -299,7 +308,6 @@ struct JudgedPlans {
   std::vector<LevelPlan> levels[2];
   JudgedPlans() {
     SlotMarks marks;
-    std::vector<std::pair<uint8_t, uint32_t>> slot_edge;
     for (uint32_t size = 3; size <= 4; ++size) {
       std::vector<float>& p = pos[size - 3];
       judged_points(size, p);
@@ -310,7 +318,7 @@ struct JudgedPlans {
       for (int r = 0; r <= top; ++r) {
         const uint32_t S = level_segments(r);
         const size_t step = std::max<size_t>(1, n / (kTexelsPerCell * size_t(S) * S));
-        build_plan(size, r, p.data(), n, step, levels[size - 3][size_t(r)], marks, slot_edge);
+        build_plan(size, r, p.data(), n, step, levels[size - 3][size_t(r)], marks);
       }
     }
   }
@@ -368,7 +376,6 @@ struct CurveScratch {
                                  // r = 0 reads one point in n / 16 there)
   LevelPlan plan;                // a face of texels' plan of the current level
   SlotMarks plan_marks;
-  std::vector<std::pair<uint8_t, uint32_t>> slot_edge;
   Taps taps[2];                  // levels r (taps[r & 1]) and r - 1
   std::vector<float> val, num, den, share;
   std::vector<float> value, error;  // per plan cell: the interpolated value and its error
@@ -538,7 +545,7 @@ FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi, do
     const double wr = w * double(step);
     const LevelPlan* plan = judged ? judged_plans.plan(size, r) : nullptr;
     if (!plan) {
-      build_plan(size, r, pos.data(), n, step, sc.plan, sc.plan_marks, sc.slot_edge);
+      build_plan(size, r, pos.data(), n, step, sc.plan, sc.plan_marks);
       plan = &sc.plan;
     }
     const LevelPlan::Cell* cells = plan->cells.data();
