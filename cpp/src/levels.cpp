@@ -347,8 +347,10 @@ inline double srgb_error4(const float* table, const float* source_srgb8, f4 rgba
   const float a = rgba[3];
   const f4 straight = a == 1.0f ? rgba : a > 1e-6f ? rgba / a : f4{0, 0, 0, 0};
   double sum = 0;
+  // No std::clamp(v, 0, 1) before the lookup: it gives 0 where !(v > 0) and 255 where v >= 1, the
+  // same values (18 M instructions of spot's 607 M under auto, threads = 1).
   for (int c = 0; c < 3; ++c) {
-    const double d = double(source_srgb8[c]) - srgb8_lookup(table, std::clamp(float(straight[c]), 0.0f, 1.0f));
+    const double d = double(source_srgb8[c]) - srgb8_lookup(table, float(straight[c]));
     sum += d * d;
   }
   return sum;
