@@ -140,6 +140,19 @@ void adjust(MeshColors& colors, const std::vector<Cell>& cells, const TextureOpt
   }
 }
 
+// out = the parts one after the other (each part freed once copied).
+template <class T>
+void join_parts(std::vector<std::vector<T>>& parts, std::vector<T>& out) {
+  size_t n = 0;
+  for (const std::vector<T>& v : parts) n += v.size();
+  out.clear();
+  out.reserve(n);
+  for (std::vector<T>& v : parts) {
+    out.insert(out.end(), v.begin(), v.end());
+    std::vector<T>().swap(v);
+  }
+}
+
 void write_level(const Mesh& mesh, const MeshColors& colors, MeshColorTexture& t, TextureTexelRules& rules, int level,
                  int threads) {
   TextureImage& img = t.levels[level];
@@ -166,6 +179,24 @@ void write_level(const Mesh& mesh, const MeshColors& colors, MeshColorTexture& t
       auto texel = [&](uint32_t i, uint32_t j) {
         return at(x0 + int64_t(i) * p.d1[0] + int64_t(j) * p.d2[0], y0 + int64_t(i) * p.d1[1] + int64_t(j) * p.d2[1]);
       };
+      if (direct && S == 1) {
+        // A block at vertex colors (r_f = 0, or a level at or past r_f): its corners alone, the
+        // sums the edge loop below makes at position 0 (0 + 1 * s, which keeps -0 as +0). Nearly
+        // every face of the 1M-triangle grid (issue 13 goal 6) is here at every level: the general
+        // path below cost about 410 instructions per such face and level.
+        static const uint8_t corner_tri[3][2] = {{0, 0}, {1, 0}, {0, 1}};
+        static const uint8_t corner_quad[4][2] = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
+        const float* samples = colors.colors.data();
+        for (uint32_t k = 0; k < size; ++k) {
+          const uint32_t i = size == 3 ? corner_tri[k][0] : corner_quad[k][0];
+          const uint32_t j = size == 3 ? corner_tri[k][1] : corner_quad[k][1];
+          if (skip(i, j)) continue;
+          float* out = texel(i, j);
+          const float* v = samples + 4 * size_t(mesh.vertex(f, k));
+          for (int c = 0; c < 4; ++c) out[c] = 0.0f + 1.0f * v[c];
+        }
+        continue;
+      }
       if (!direct) {  // a coarser face lattice: every texel interpolated
         for (uint32_t j = 0; j <= S; ++j)
           for (uint32_t i = 0; i <= (size == 3 ? S - j : S); ++i)
@@ -224,54 +255,64 @@ void write_level(const Mesh& mesh, const MeshColors& colors, MeshColorTexture& t
       }
     }
   });
-  // Boundary texels between two samples of a coarser edge (for the 8-bit re-rounding).
-  std::vector<InterpTexel>& interps = rules.interps[level];
-  interps.clear();
-  for (size_t f = 0; f < mesh.face_count(); ++f) {
-    const uint32_t size = mesh.face_size(f), S = layout_segments(t, f, level);
-    for (uint32_t k = 0; k < size; ++k) {
-      const uint32_t Se = level_segments(colors.edge_r[mesh.face_edges[mesh.face_first[f] + k]]);
-      if (Se >= S) continue;
-      const uint32_t ratio = S / Se;
-      auto edge_texel = [&](uint32_t pos, int64_t* x, int64_t* y) {
-        int64_t i, j;
-        if (size == 3) {
-          const int64_t c[3][2] = {{pos, 0}, {S - pos, pos}, {0, S - pos}};
-          i = c[k][0], j = c[k][1];
-        } else {
-          const int64_t c[4][2] = {{pos, 0}, {S, pos}, {S - pos, S}, {0, S - pos}};
-          i = c[k][0], j = c[k][1];
+  // Boundary texels between two samples of a coarser edge (for the 8-bit re-rounding), and the
+  // extra texels (c3 = c1 + c2 - c0 of the texels written above), face by face in fixed chunks,
+  // each chunk into its own lists, joined in chunk order: the lists are in face order whatever
+  // the thread count. An extra texel is its own face's and c0, c1, c2 are lattice texels of that
+  // face, so the chunks write disjoint texels. On one thread these loops were about 0.1 s of the
+  // pack of the 1M-triangle grid (issue 13 goal 6; 240M instructions over its 4 levels).
+  const size_t F = mesh.face_count();
+  constexpr size_t kGrain = 4096;
+  const size_t chunks = (F + kGrain - 1) / kGrain;
+  std::vector<std::vector<InterpTexel>> interp_parts(chunks);
+  std::vector<std::vector<ExtraTexel>> extra_parts(chunks);
+  parallel_for(F, kGrain, threads, [&](size_t begin, size_t end) {
+    std::vector<InterpTexel>& interps = interp_parts[begin / kGrain];
+    std::vector<ExtraTexel>& extras = extra_parts[begin / kGrain];
+    for (size_t f = begin; f < end; ++f) {
+      const uint32_t size = mesh.face_size(f), S = layout_segments(t, f, level);
+      // No edge is coarser than one segment: interpolated texels need S >= 2.
+      for (uint32_t k = 0; S > 1 && k < size; ++k) {
+        const uint32_t Se = level_segments(colors.edge_r[mesh.face_edges[mesh.face_first[f] + k]]);
+        if (Se >= S) continue;
+        const uint32_t ratio = S / Se;
+        auto edge_texel = [&](uint32_t pos, int64_t* x, int64_t* y) {
+          int64_t i, j;
+          if (size == 3) {
+            const int64_t c[3][2] = {{pos, 0}, {S - pos, pos}, {0, S - pos}};
+            i = c[k][0], j = c[k][1];
+          } else {
+            const int64_t c[4][2] = {{pos, 0}, {S, pos}, {S - pos, S}, {0, S - pos}};
+            i = c[k][0], j = c[k][1];
+          }
+          lattice_texel(mesh, t, f, level, i, j, x, y);
+        };
+        for (uint32_t pos = 1; pos < S; ++pos) {
+          if (pos % ratio == 0) continue;
+          int64_t x, y, xa, ya, xb, yb;
+          edge_texel(pos, &x, &y);
+          edge_texel(pos - pos % ratio, &xa, &ya);
+          edge_texel(pos - pos % ratio + ratio, &xb, &yb);
+          interps.push_back({uint32_t(x), uint32_t(y), uint32_t(xa), uint32_t(ya), uint32_t(xb), uint32_t(yb),
+                             float(pos % ratio) / float(ratio)});
         }
-        lattice_texel(mesh, t, f, level, i, j, x, y);
-      };
-      for (uint32_t pos = 1; pos < S; ++pos) {
-        if (pos % ratio == 0) continue;
-        int64_t x, y, xa, ya, xb, yb;
-        edge_texel(pos, &x, &y);
-        edge_texel(pos - pos % ratio, &xa, &ya);
-        edge_texel(pos - pos % ratio + ratio, &xb, &yb);
-        interps.push_back({uint32_t(x), uint32_t(y), uint32_t(xa), uint32_t(ya), uint32_t(xb), uint32_t(yb),
-                           float(pos % ratio) / float(ratio)});
+      }
+      if (!t.faces[f].extras) continue;
+      for (uint32_t i = 1; i <= S; ++i) {
+        int64_t p[4][2];
+        const int64_t lat[4][2] = {{i, S + 1 - i}, {i - 1, S - i}, {i, S - i}, {i - 1, S + 1 - i}};
+        for (int k = 0; k < 4; ++k) lattice_texel(mesh, t, f, level, lat[k][0], lat[k][1], &p[k][0], &p[k][1]);
+        ExtraTexel e{uint32_t(p[0][0]), uint32_t(p[0][1]), uint32_t(p[1][0]), uint32_t(p[1][1]),
+                     uint32_t(p[2][0]), uint32_t(p[2][1]), uint32_t(p[3][0]), uint32_t(p[3][1])};
+        float* c3 = at(e.x, e.y);
+        const float *c0 = at(e.x0, e.y0), *c1 = at(e.x1, e.y1), *c2 = at(e.x2, e.y2);
+        for (int c = 0; c < 4; ++c) c3[c] = c1[c] + c2[c] - c0[c];
+        extras.push_back(e);
       }
     }
-  }
-  std::vector<ExtraTexel>& extras = rules.extras[level];
-  extras.clear();
-  for (size_t f = 0; f < mesh.face_count(); ++f) {
-    if (!t.faces[f].extras) continue;
-    const uint32_t S = layout_segments(t, f, level);
-    for (uint32_t i = 1; i <= S; ++i) {
-      int64_t p[4][2];
-      const int64_t lat[4][2] = {{i, S + 1 - i}, {i - 1, S - i}, {i, S - i}, {i - 1, S + 1 - i}};
-      for (int k = 0; k < 4; ++k) lattice_texel(mesh, t, f, level, lat[k][0], lat[k][1], &p[k][0], &p[k][1]);
-      ExtraTexel e{uint32_t(p[0][0]), uint32_t(p[0][1]), uint32_t(p[1][0]), uint32_t(p[1][1]),
-                   uint32_t(p[2][0]), uint32_t(p[2][1]), uint32_t(p[3][0]), uint32_t(p[3][1])};
-      float* c3 = at(e.x, e.y);
-      const float *c0 = at(e.x0, e.y0), *c1 = at(e.x1, e.y1), *c2 = at(e.x2, e.y2);
-      for (int c = 0; c < 4; ++c) c3[c] = c1[c] + c2[c] - c0[c];
-      extras.push_back(e);
-    }
-  }
+  });
+  join_parts(interp_parts, rules.interps[level]);
+  join_parts(extra_parts, rules.extras[level]);
 }
 
 }  // namespace
