@@ -107,6 +107,80 @@ std::vector<std::pair<int64_t, int64_t>> origins(const std::vector<int64_t>& E, 
   return out;
 }
 
+// The blocks of one resolution r, blocks[begin, end): runs of equal width (a group is its
+// quads and shared pairs, then its unshared pairs, then its lone triangles), and the summed
+// block area (in block order, as it always was).
+struct Group {
+  size_t begin = 0, end = 0;
+  int r = 0;
+  double area = 0;
+  std::vector<std::pair<size_t, int>> runs;  // (block count, cw)
+};
+
+std::vector<Group> make_groups(const std::vector<Block>& blocks) {
+  std::vector<Group> groups;
+  for (size_t begin = 0; begin < blocks.size();) {
+    Group g;
+    g.begin = begin;
+    g.r = blocks[begin].r;
+    const int64_t S = int64_t(1) << g.r;
+    size_t end = begin;
+    for (; end < blocks.size() && blocks[end].r == g.r; ++end) {
+      const int cw = blocks[end].cw();
+      g.area += double(S + cw) * double(S + 1);
+      if (g.runs.empty() || g.runs.back().second != cw) g.runs.push_back({0, cw});
+      ++g.runs.back().first;
+    }
+    g.end = end;
+    groups.push_back(std::move(g));
+    begin = end;
+  }
+  return groups;
+}
+
+// The extents at every level of a group shelf-packed at `row_width` at the origin, exactly as
+// shelf() would place it (a row's blocks share their height, and its last block reaches
+// furthest right at every level: each one before it ends at least S >> l + 1 texels earlier, so
+// the row ends alone give the extents), counted run by run and row by row: no block is touched.
+// place() measures 10 packings of about 7 shapes each; shelving every block of each was 0.93G
+// instructions (about 0.4 s) on the 1M-triangle grid (issue 13 goal 6: 500k blocks at r = 0).
+Extents shelf_extents(const Group& g, int L, int64_t row_width) {
+  Extents local(L);
+  const int r = g.r;
+  const int64_t S = int64_t(1) << r;
+  int64_t xs = 0, xd = 0, ys = 0, yd = 0;  // the current row's next block, as in shelf()
+  bool empty = true;
+  int64_t last_xs = 0, last_xd = 0;  // the last block placed
+  int last_cw = 1;
+  auto end_row = [&]() {
+    for (size_t l = 0; l < local.w.size(); ++l) {
+      const int lb = std::min<int>(int(l), r);
+      const int64_t Sl = S >> lb;
+      local.w[l] = std::max(local.w[l], (last_xs >> lb) + last_xd + Sl + last_cw);
+      local.h[l] = std::max(local.h[l], (ys >> lb) + yd + Sl + 1);
+    }
+  };
+  for (const auto& [count, cw] : g.runs) {
+    const int64_t wb = S + cw;
+    int64_t n = int64_t(count);
+    while (n > 0) {
+      if (!empty && xs + xd + wb > row_width) {
+        end_row();
+        ys += S, yd += 1, xs = xd = 0, empty = true;
+      }
+      // A row takes its first block whatever its width, then blocks while they fit.
+      const int64_t room = row_width - (xs + xd);
+      int64_t m = room >= wb ? room / wb : 0;
+      if (empty) m = std::max<int64_t>(m, 1);
+      m = std::min(m, n);
+      last_xs = xs + S * (m - 1), last_xd = xd + cw * (m - 1), last_cw = cw;
+      xs += S * m, xd += cw * m, n -= m, empty = false;
+    }
+  }
+  if (!empty) end_row();
+  return local;
+}
+
 // Level-aware packing (SPEC 5: faces at their coarsest lattice keep their block while the others
 // shrink). Blocks of one resolution r form a group, shelf-packed on its own (every block in it
 // shrinks alike, so it stays a shelf at every level). Groups are placed one after the other, in
@@ -114,31 +188,26 @@ std::vector<std::pair<int64_t, int64_t>> origins(const std::vector<int64_t>& E, 
 // boxes of all levels of what is placed, at an origin from origins(): no two blocks overlap at
 // any level, and u_s stays a multiple of the block's S. Each group's side, row width and origin
 // are the candidates' cheapest by the summed bounding-box areas of all levels; `first` scales the
-// first group's row width (the caller tries several).
+// first group's row width (the caller tries several). The blocks get their positions only with
+// `place_blocks` (the choice depends on the extents alone).
 // Returns the extents of every level of the blocks as placed (exactly what measuring each block
 // gives: every group's far edges move by its origin exactly).
-Extents pack_groups(std::vector<Block>& blocks, int L, double first, bool coarse_first) {
-  std::vector<std::pair<size_t, size_t>> groups;
-  for (size_t begin = 0; begin < blocks.size();) {
-    size_t end = begin;
-    while (end < blocks.size() && blocks[end].r == blocks[begin].r) ++end;
-    groups.push_back({begin, end});
-    begin = end;
-  }
+Extents pack_groups(std::vector<Block>& blocks, std::vector<Group> groups, int L, double first, bool coarse_first,
+                    bool place_blocks) {
   if (coarse_first) std::reverse(groups.begin(), groups.end());
   Extents q(L);
   bool placed_any = false;
-  for (const auto& [begin, end] : groups) {
-    const int r = blocks[begin].r;
+  for (const Group& g : groups) {
+    const size_t begin = g.begin, end = g.end;
+    const int r = g.r;
     const int64_t S = int64_t(1) << r;
-    double area = 0;
-    for (size_t k = begin; k < end; ++k) area += double(S + blocks[k].cw()) * double(S + 1);
+    const double area = g.area;
     const int64_t widest = S + 4;
     struct Option {
       bool top;
       int64_t row_width, os, od;
     };
-    // (side, row width) candidates; each is shelf-packed once, then tried at every origin.
+    // (side, row width) candidates; each is measured once, then tried at every origin.
     std::vector<std::pair<bool, int64_t>> shapes;
     if (!placed_any) {
       shapes.push_back({true, std::max<int64_t>(widest, int64_t(std::ceil(std::sqrt(area) * first)))});
@@ -156,17 +225,11 @@ Extents pack_groups(std::vector<Block>& blocks, int L, double first, bool coarse
     double best_cost = -1;
     Option best{};
     Extents best_q(L);
-    size_t best_shape = 0;
     for (size_t shape = 0; shape < shapes.size(); ++shape) {
       const auto& [is_top, row_width] = shapes[shape];
-      shelf(blocks, begin, end, row_width);
       // The group's extents at its own origin: at an origin (O_s, O_d) every far edge moves by
-      // O_s >> min(l, r) + O_d exactly (O_s and u_s are multiples of 2^r). A row's blocks share
-      // their height, and its last block reaches furthest right at every level (each one before
-      // it ends at least S >> l + 1 texels earlier), so the row ends alone give the extents.
-      Extents local(L);
-      for (size_t k = begin; k < end; ++k)
-        if (k + 1 == end || blocks[k + 1].yd != blocks[k].yd) local.add(blocks[k], 0, 0, 0, 0);
+      // O_s >> min(l, r) + O_d exactly (O_s and u_s are multiples of 2^r).
+      const Extents local = shelf_extents(g, L, row_width);
       for (const auto& [os, od] : is_top ? top : right) {
         Extents e = q;
         for (int l = 0; l <= L; ++l) {
@@ -175,14 +238,16 @@ Extents pack_groups(std::vector<Block>& blocks, int L, double first, bool coarse
           e.h[l] = std::max(e.h[l], local.h[l] + (is_top ? shift : 0));
         }
         const double c = e.cost();
-        if (best_cost < 0 || c < best_cost) best_cost = c, best = {is_top, row_width, os, od}, best_q = e, best_shape = shape;
+        if (best_cost < 0 || c < best_cost) best_cost = c, best = {is_top, row_width, os, od}, best_q = e;
       }
     }
-    if (best_shape + 1 != shapes.size()) shelf(blocks, begin, end, best.row_width);  // else: shelved so already
-    for (size_t k = begin; k < end; ++k) {
-      Block& b = blocks[k];
-      if (best.top) b.ys += best.os, b.yd += best.od;
-      else b.xs += best.os, b.xd += best.od;
+    if (place_blocks) {
+      shelf(blocks, begin, end, best.row_width);
+      for (size_t k = begin; k < end; ++k) {
+        Block& b = blocks[k];
+        if (best.top) b.ys += best.os, b.yd += best.od;
+        else b.xs += best.os, b.xd += best.od;
+      }
     }
     q = best_q;
     placed_any = true;
@@ -363,10 +428,11 @@ bool place(Layout& lay, const TextureOptions& o) {
   // One resolution (one group): the group order does not matter, so the coarse-first half would
   // repeat the first half exactly (and a repeat never wins the strict comparisons below).
   const bool one_group = lay.blocks.empty() || lay.blocks.front().r == lay.blocks.back().r;
+  const std::vector<Group> groups = make_groups(lay.blocks);
   for (int k = 0; k <= (one_group ? 4 : 9); ++k) {
     const double first = 0.6 + 0.2 * (k % 5);
     const bool coarse_first = k >= 5;
-    const Placed p = measure(pack_groups(lay.blocks, lay.L, first, coarse_first), lay.L, o.max_size);
+    const Placed p = measure(pack_groups(lay.blocks, groups, lay.L, first, coarse_first, false), lay.L, o.max_size);
     tried.push_back({first, coarse_first, std::max(p.atlas_w, p.atlas_h) <= o.max_size, double(p.atlas_w) * double(p.atlas_h),
                      double(p.w0) * double(p.h0)});
   }
@@ -377,7 +443,7 @@ bool place(Layout& lay, const TextureOptions& o) {
   const Candidate* best = nullptr;
   for (const Candidate& c : tried)
     if (c.fits == any_fits && c.atlas <= best_area * 1.01 && (!best || c.base < best->base)) best = &c;
-  lay.placed = measure(pack_groups(lay.blocks, lay.L, best->first, best->coarse_first), lay.L, o.max_size);
+  lay.placed = measure(pack_groups(lay.blocks, groups, lay.L, best->first, best->coarse_first, true), lay.L, o.max_size);
   return any_fits;
 }
 
