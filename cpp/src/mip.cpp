@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <string>
 
+#include "big_buffer.h"
 #include "lattice.h"
 #include "mip.h"
 #include "parallel.h"
@@ -48,9 +49,26 @@ VertexEdges vertex_edges(const Mesh& mesh, int threads) {
 
 MeshColors mip_step(const Mesh& mesh, const MeshColors& fine, const VertexEdges& ve, int threads) {
   const size_t F = mesh.face_count(), E = mesh.edge_count(), V = mesh.vertex_count;
-  std::vector<uint8_t> r(F);
-  for (size_t f = 0; f < F; ++f) r[f] = fine.face_r[f] ? fine.face_r[f] - 1 : 0;
-  MeshColors coarse = allocate_colors(mesh, r.data(), ~size_t(0), threads);
+  // The coarse levels without allocate_colors()'s pass over every edge's faces: an edge's level
+  // is the least of its faces', and r -> max(r - 1, 0) keeps that order, so the coarse edge is
+  // the fine one stepped down alike (that pass and its checks were 0.31G instructions over the
+  // 3 steps of the 1M-triangle grid, issue 13 goal 6). Every sample is written below.
+  MeshColors coarse;
+  coarse.vertex_count = V;
+  coarse.face_r.resize(F);
+  coarse.edge_r.resize(E);
+  for (size_t f = 0; f < F; ++f) coarse.face_r[f] = fine.face_r[f] ? uint8_t(fine.face_r[f] - 1) : 0;
+  for (size_t e = 0; e < E; ++e) coarse.edge_r[e] = fine.edge_r[e] ? uint8_t(fine.edge_r[e] - 1) : 0;
+  coarse.edge_first.resize(E + 1);
+  coarse.edge_first[0] = 0;
+  for (size_t e = 0; e < E; ++e) coarse.edge_first[e + 1] = coarse.edge_first[e] + level_segments(coarse.edge_r[e]) - 1;
+  coarse.face_first.resize(F + 1);
+  coarse.face_first[0] = 0;
+  for (size_t f = 0; f < F; ++f)
+    coarse.face_first[f + 1] = coarse.face_first[f] + interior_count(mesh.face_size(f), level_segments(coarse.face_r[f]));
+  const size_t samples = coarse.face_base() + coarse.face_first[F];
+  reserve_faulted(coarse.colors, samples * 4, threads);
+  coarse.colors.assign(samples * 4, 0.0f);
   const float* in = fine.colors.data();
   float* out = coarse.colors.data();
   auto edge_sample = [&](size_t e, uint32_t t, uint32_t Se) -> const float* {  // fine edge lattice
