@@ -498,67 +498,71 @@ MeshColors lower_largest(const Mesh& mesh, const MeshColors& colors, const Textu
 
 // Per-face placement from the blocks: the corners' unit positions in the block (multiples of S)
 // and the face's constant offset.
-void assign(const Mesh& mesh, const Layout& lay, MeshColorTexture& t) {
+void assign(const Mesh& mesh, const Layout& lay, MeshColorTexture& t, int threads) {
   const size_t F = mesh.face_count();
   t.faces.assign(F, FacePlacement{});
   t.corner_us.assign(2 * mesh.face_corners.size(), 0.0f);
   t.face_ud.assign(2 * F, 0.0f);
-  for (size_t bi = 0; bi < lay.blocks.size(); ++bi) {
-    const Block& b = lay.blocks[bi];
-    const int64_t S = int64_t(1) << b.r;
-    auto put = [&](uint32_t f, const int unit[4][2], int cx, int cy, bool extras) {
-      const uint32_t n = mesh.face_size(f);
-      for (uint32_t k = 0; k < n; ++k) {
-        float* us = &t.corner_us[2 * size_t(mesh.face_first[f] + k)];
-        us[0] = float(b.xs + S * unit[k][0]);
-        us[1] = float(b.ys + S * unit[k][1]);
-      }
-      t.face_ud[2 * f] = float(b.xd + cx) + 0.5f;
-      t.face_ud[2 * f + 1] = float(b.yd + cy) + 0.5f;
-      FacePlacement& p = t.faces[f];
-      p.block = int32_t(bi);
-      const int last = n == 3 ? 2 : 3;
-      for (int c = 0; c < 2; ++c) {
-        p.d1[c] = int8_t(unit[1][c] - unit[0][c]);
-        p.d2[c] = int8_t(unit[last][c] - unit[0][c]);
-      }
-      p.extras = extras;
-    };
-    static const int lower[4][2] = {{0, 0}, {1, 0}, {0, 1}, {0, 0}};
-    static const int upper[4][2] = {{1, 1}, {0, 1}, {1, 0}, {0, 0}};
-    static const int quad[4][2] = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
-    switch (b.kind) {
-      case Kind::Quad:
-        put(b.face[0], quad, 0, 0, false);
-        break;
-      case Kind::Lone:
-        put(b.face[0], lower, 0, 0, true);
-        break;
-      case Kind::Unshared:
-        put(b.face[0], lower, 0, 0, true);
-        put(b.face[1], upper, 3, 0, true);
-        break;
-      case Kind::Shared: {
-        // Face A: the corner opposite the shared edge at (0,0), the edge's ends at (1,0) and
-        // (0,1); face B: its opposite corner at (1,1), each end where A put the same vertex.
-        const uint32_t A = b.face[0], B = b.face[1], ka = b.shared_k[0], kb = b.shared_k[1];
-        int ua[4][2] = {}, ub[4][2] = {};
-        ua[(ka + 2) % 3][0] = 0, ua[(ka + 2) % 3][1] = 0;
-        ua[ka][0] = 1, ua[ka][1] = 0;
-        ua[(ka + 1) % 3][0] = 0, ua[(ka + 1) % 3][1] = 1;
-        const uint32_t v_right = mesh.vertex(A, ka);
-        ub[(kb + 2) % 3][0] = 1, ub[(kb + 2) % 3][1] = 1;
-        const uint32_t p = kb, q = (kb + 1) % 3;
-        const uint32_t right = mesh.vertex(B, p) == v_right ? p : q, top = right == p ? q : p;
-        ub[right][0] = 1, ub[right][1] = 0;
-        ub[top][0] = 0, ub[top][1] = 1;
-        put(A, ua, 0, 0, false);
-        put(B, ub, 0, 0, false);
-        t.faces[B].shared_edge = int8_t(kb);
-        break;
+  // Every face is in one block, so the blocks write disjoint entries: in parallel (this was a
+  // serial 0.15G instructions on the 1M-triangle grid, issue 13 goal 6).
+  parallel_for(lay.blocks.size(), 4096, threads, [&](size_t block_begin, size_t block_end) {
+    for (size_t bi = block_begin; bi < block_end; ++bi) {
+      const Block& b = lay.blocks[bi];
+      const int64_t S = int64_t(1) << b.r;
+      auto put = [&](uint32_t f, const int unit[4][2], int cx, int cy, bool extras) {
+        const uint32_t n = mesh.face_size(f);
+        for (uint32_t k = 0; k < n; ++k) {
+          float* us = &t.corner_us[2 * size_t(mesh.face_first[f] + k)];
+          us[0] = float(b.xs + S * unit[k][0]);
+          us[1] = float(b.ys + S * unit[k][1]);
+        }
+        t.face_ud[2 * f] = float(b.xd + cx) + 0.5f;
+        t.face_ud[2 * f + 1] = float(b.yd + cy) + 0.5f;
+        FacePlacement& p = t.faces[f];
+        p.block = int32_t(bi);
+        const int last = n == 3 ? 2 : 3;
+        for (int c = 0; c < 2; ++c) {
+          p.d1[c] = int8_t(unit[1][c] - unit[0][c]);
+          p.d2[c] = int8_t(unit[last][c] - unit[0][c]);
+        }
+        p.extras = extras;
+      };
+      static const int lower[4][2] = {{0, 0}, {1, 0}, {0, 1}, {0, 0}};
+      static const int upper[4][2] = {{1, 1}, {0, 1}, {1, 0}, {0, 0}};
+      static const int quad[4][2] = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
+      switch (b.kind) {
+        case Kind::Quad:
+          put(b.face[0], quad, 0, 0, false);
+          break;
+        case Kind::Lone:
+          put(b.face[0], lower, 0, 0, true);
+          break;
+        case Kind::Unshared:
+          put(b.face[0], lower, 0, 0, true);
+          put(b.face[1], upper, 3, 0, true);
+          break;
+        case Kind::Shared: {
+          // Face A: the corner opposite the shared edge at (0,0), the edge's ends at (1,0) and
+          // (0,1); face B: its opposite corner at (1,1), each end where A put the same vertex.
+          const uint32_t A = b.face[0], B = b.face[1], ka = b.shared_k[0], kb = b.shared_k[1];
+          int ua[4][2] = {}, ub[4][2] = {};
+          ua[(ka + 2) % 3][0] = 0, ua[(ka + 2) % 3][1] = 0;
+          ua[ka][0] = 1, ua[ka][1] = 0;
+          ua[(ka + 1) % 3][0] = 0, ua[(ka + 1) % 3][1] = 1;
+          const uint32_t v_right = mesh.vertex(A, ka);
+          ub[(kb + 2) % 3][0] = 1, ub[(kb + 2) % 3][1] = 1;
+          const uint32_t p = kb, q = (kb + 1) % 3;
+          const uint32_t right = mesh.vertex(B, p) == v_right ? p : q, top = right == p ? q : p;
+          ub[right][0] = 1, ub[right][1] = 0;
+          ub[top][0] = 0, ub[top][1] = 1;
+          put(A, ua, 0, 0, false);
+          put(B, ub, 0, 0, false);
+          t.faces[B].shared_edge = int8_t(kb);
+          break;
+        }
       }
     }
-  }
+  });
   t.block_count = lay.blocks.size();
 }
 
@@ -642,7 +646,7 @@ MeshColorTexture pack_texture(const Mesh& mesh, const MeshColors& input, const T
   t.chain_width = int(p.chain_w), t.chain_height = int(p.chain_h);
   t.chain_level_count = p.chain_levels;
   t.atlas_width = int(p.atlas_w), t.atlas_height = int(p.atlas_h);
-  assign(mesh, lay, t);
+  assign(mesh, lay, t, o.threads);
   for (const Block& b : lay.blocks) {
     switch (b.kind) {
       case Kind::Shared: ++st.shared_pairs; break;
