@@ -50,11 +50,38 @@ void average_coincident_slots(const Mesh& mesh, MeshColors& colors, const std::v
     }
   });
   // Edge samples: the slot of each side's face that sits on it (every ratio-th of a finer face).
+  // Per side its first slot and step along the edge are taken once per edge, not per sample (the
+  // same slots summed in the same side order, so the same sums): on spot at density the edge
+  // pass went from ~26 M to ~8 M instructions (bench/kernels.py, point).
   parallel_for(mesh.edge_count(), 1024, threads, [&](size_t begin, size_t end) {
+    constexpr uint32_t kSides = 8;  // edges with more sides (non-manifold fans) take the loop below
+    const float* from[kSides];
+    int64_t step[kSides];
     for (size_t e = begin; e < end; ++e) {
       const uint32_t Se = level_segments(colors.edge_r[e]), a = mesh.edge_vertices[2 * e];
-      const uint32_t s0 = mesh.edge_side_first[e], s1 = mesh.edge_side_first[e + 1];
-      for (uint32_t t = 1; t < Se; ++t) {
+      const uint32_t s0 = mesh.edge_side_first[e], s1 = mesh.edge_side_first[e + 1], n = s1 - s0;
+      float* o = out + 4 * (colors.edge_base() + colors.edge_first[e]);
+      if (n <= kSides) {
+        for (uint32_t s = 0; s < n; ++s) {
+          const size_t f = mesh.edge_sides[s0 + s] / 4;
+          const uint32_t k = mesh.edge_sides[s0 + s] % 4, S = level_segments(colors.face_r[f]), ratio = S / Se;
+          const float* edge = slots + 4 * (first[f] + uint64_t(k) * S);
+          // Sample t sits at pos = t * ratio from the edge's lower vertex a, S - t * ratio from b.
+          if (mesh.vertex(f, k) == a) from[s] = edge, step[s] = 4 * int64_t(ratio);
+          else from[s] = edge + 4 * uint64_t(S), step[s] = -4 * int64_t(ratio);
+        }
+        const float fn = float(n);
+        for (uint32_t t = 1; t < Se; ++t, o += 4) {
+          double acc[4] = {0, 0, 0, 0};
+          for (uint32_t s = 0; s < n; ++s) {
+            const float* in = from[s] + int64_t(t) * step[s];
+            for (int ch = 0; ch < 4; ++ch) acc[ch] += in[ch];
+          }
+          for (int ch = 0; ch < 4; ++ch) o[ch] = float(acc[ch]) / fn;
+        }
+        continue;
+      }
+      for (uint32_t t = 1; t < Se; ++t, o += 4) {
         double acc[4] = {0, 0, 0, 0};
         for (uint32_t s = s0; s < s1; ++s) {
           const size_t f = mesh.edge_sides[s] / 4;
@@ -63,8 +90,7 @@ void average_coincident_slots(const Mesh& mesh, MeshColors& colors, const std::v
           const float* in = slots + 4 * (first[f] + uint64_t(k) * S + pos);
           for (int ch = 0; ch < 4; ++ch) acc[ch] += in[ch];
         }
-        float* o = out + 4 * (colors.edge_base() + colors.edge_first[e] + (t - 1));
-        for (int ch = 0; ch < 4; ++ch) o[ch] = float(acc[ch]) / float(s1 - s0);
+        for (int ch = 0; ch < 4; ++ch) o[ch] = float(acc[ch]) / float(n);
       }
     }
   });

@@ -81,6 +81,20 @@ bool residual_triangle_inside(const Mesh& mesh, size_t f, uint32_t S, const Imag
     const glm::vec2 up_offset = q.s * dx + q.t * dy, down_offset = dx + dy - up_offset;
     const f4 zero = {0, 0, 0, 0};
     (void)phi0, (void)phi2, (void)w0, (void)w2;
+    // The sums of the hat weights are the same w1 terms in the same order for every row, so
+    // they are taken once: d1 = w1, d2 = w1 + w1, d3 = d2 + w1 (a slot's first cell in a row
+    // adds d1, later ones d3, ...; what the per-cell adds gave, bit for bit).
+    const float d1 = w1, d2 = d1 + w1, d3 = d2 + w1;
+    // The taps four cells at a time (fetch_inside_x4 at the same points, corner + offset), then
+    // consumed cell by cell as before: on spot at density, 1 thread, the area call ~868 M -> see
+    // the commit (bench/kernels.py).
+    const bool small = small_texels(image);
+    const int32_t width4 = int32_t(4 * width), origin4 = int32_t(4 * origin);
+    auto x4 = [&](f4 X, f4 Y, f4 v[4]) {
+      if (small) fetch_inside_x4_small(texels, width4, origin4, X, Y, v);
+      else fetch_inside_x4(texels, width, origin, X, Y, v);
+    };
+    const f4 lane = {0, 1, 2, 3};
     for (uint32_t j = 0; j < S; ++j) {
       const uint32_t cells = S - j;  // up-cells in the row; cells - 1 down-cells
       float* nb = num + 4 * slot_index(3, S, 0, j);
@@ -92,35 +106,46 @@ bool residual_triangle_inside(const Mesh& mesh, size_t f, uint32_t S, const Imag
       const glm::vec2 row = t0 + float(j) * dy;
       f4 Bi = load4(bb), Ti = load4(bt);
       f4 accB = zero, accT = zero;  // unweighted sums for B_i and T_i so far
-      float dB = 0, dT = 0;
       // Row j's B slots were written by row j - 1 (its T slots) and are added to; its T slots
       // (and row 0's B slots) are written here first, as 0 + sum (what the zero fill and the add
-      // gave): no fill. (Four taps at once, fetch_inside_x4, took more instructions here than
-      // these scalar ones: 892 M against 872 M on spot at density.)
-      for (uint32_t i = 0; i < cells; ++i) {
-        const glm::vec2 corner = row + float(i) * dx;
-        const f4 Bn = load4(bb + 4 * (i + 1));
-        const glm::vec2 pu = corner + up_offset;
-        const f4 vu = fetch_inside4(texels, width, origin, pu.x, pu.y) - third * ((Bi + Bn) + Ti);
-        accB += vu, dB += w1;
-        f4 accBn = vu, accTn = zero, Tn = zero;
-        float dBn = w1, dTn = 0;
-        accT += vu, dT += w1;
-        if (i + 1 < cells) {
-          Tn = load4(bt + 4 * (i + 1));
-          const glm::vec2 pd = corner + down_offset;
-          const f4 vd = fetch_inside4(texels, width, origin, pd.x, pd.y) - third * ((Tn + Ti) + Bn);
-          accTn = vd, dTn = w1;
-          accT += vd, dT += w1;
-          accBn += vd, dBn += w1;
+      // gave): no fill.
+      const f4 last = zero + float(cells - 1);
+      for (uint32_t i0 = 0; i0 < cells; i0 += 4) {
+        // Up-cell i's point corner_i + up_offset, down-cell i's corner_i + down_offset (lanes
+        // past the row's last cell repeat its up point, inside the face; not used).
+        f4 I = float(i0) + lane;
+        const i4 down = I < last;
+        I = I < last ? I : last;
+        const f4 cx = row.x + I * dx.x, cy = row.y + I * dx.y;
+        const f4 ux = cx + up_offset.x, uy = cy + up_offset.y;
+        f4 U[4], D[4];
+        x4(ux, uy, U);
+        x4(down ? cx + down_offset.x : ux, down ? cy + down_offset.y : uy, D);
+        const uint32_t n = std::min<uint32_t>(4, cells - i0);
+        for (uint32_t k = 0; k < n; ++k) {
+          const uint32_t i = i0 + k;
+          const f4 Bn = load4(bb + 4 * (i + 1));
+          const f4 vu = U[k] - third * ((Bi + Bn) + Ti);
+          accB += vu;
+          f4 accBn = vu, accTn = zero, Tn = zero;
+          accT += vu;
+          const bool has_down = i + 1 < cells;
+          if (has_down) {
+            Tn = load4(bt + 4 * (i + 1));
+            const f4 vd = D[k] - third * ((Tn + Ti) + Bn);
+            accTn = vd;
+            accT += vd;
+            accBn += vd;
+          }
+          const float dB = i == 0 ? d1 : d3, dT = i == 0 ? (has_down ? d2 : d1) : (has_down ? d3 : d2);
+          if (j == 0) store4(nb + 4 * i, zero + W * accB), db[i] = 0.0f + dB;
+          else store4(nb + 4 * i, load4(nb + 4 * i) + W * accB), db[i] += dB;
+          store4(nt + 4 * i, zero + W * accT), dt[i] = 0.0f + dT;
+          Bi = Bn, Ti = Tn, accB = accBn, accT = accTn;
         }
-        if (j == 0) store4(nb + 4 * i, zero + W * accB), db[i] = 0.0f + dB;
-        else store4(nb + 4 * i, load4(nb + 4 * i) + W * accB), db[i] += dB;
-        store4(nt + 4 * i, zero + W * accT), dt[i] = 0.0f + dT;
-        Bi = Bn, Ti = Tn, accB = accBn, dB = dBn, accT = accTn, dT = dTn;
       }
-      if (j == 0) store4(nb + 4 * cells, zero + W * accB), db[cells] = 0.0f + dB;  // the row's last B slot
-      else store4(nb + 4 * cells, load4(nb + 4 * cells) + W * accB), db[cells] += dB;
+      if (j == 0) store4(nb + 4 * cells, zero + W * accB), db[cells] = 0.0f + d1;  // the row's last B slot
+      else store4(nb + 4 * cells, load4(nb + 4 * cells) + W * accB), db[cells] += d1;
     }
     return true;
   }
@@ -132,6 +157,8 @@ bool residual_triangle_inside(const Mesh& mesh, size_t f, uint32_t S, const Imag
   // order as before, so the same values (spot at auto levels, 1 thread, the whole area call:
   // 448.8 M -> 387.2 M instructions with the tables' growth below, bench/kernels.py --policy auto).
   std::fill(num, num + 4 * slot_count(3, S), 0.0f);
+  const bool small = small_texels(image);
+  const int32_t width4 = int32_t(4 * width), origin4 = int32_t(4 * origin);
   std::fill(den, den + slot_count(3, S), 0.0f);
   const size_t Q4 = (Q + 3) / 4 * 4;
   thread_local std::vector<f4> table;  // per point: phi0, phi1, phi2, w0, w1, w2
@@ -167,7 +194,9 @@ bool residual_triangle_inside(const Mesh& mesh, size_t f, uint32_t S, const Imag
         for (size_t q0 = 0; q0 < Q; q0 += 4) {
           const f4 S4 = load4(ps.data() + q0), T4 = load4(pt.data() + q0);
           f4 tap[4];
-          fetch_inside_x4(texels, width, origin, (o.x + S4 * a.x) + T4 * b.x, (o.y + S4 * a.y) + T4 * b.y, tap);
+          const f4 X = (o.x + S4 * a.x) + T4 * b.x, Y = (o.y + S4 * a.y) + T4 * b.y;
+          if (small) fetch_inside_x4_small(texels, width4, origin4, X, Y, tap);
+          else fetch_inside_x4(texels, width, origin, X, Y, tap);
           const size_t n = std::min<size_t>(4, Q - q0);
           for (size_t k = 0; k < n; ++k) {
             const f4* e = table.data() + 6 * (q0 + k);

@@ -66,40 +66,63 @@ void point_taps(const Mesh& mesh, const MeshColors& colors, const Image* images,
     walk(general, TangentDecode{face_tangent_frame(mesh, f)});
   } else if (face_inside(image, frame, lo.x, lo.y, hi.x, hi.y)) {
     const int64_t origin = frame.y0 * image.width + frame.x0;
-    if (size == 3 && interior) {
-      // A triangle's interior rows four taps at a time (fetch_inside_x4), each point the same
-      // start + (i / S) e1 as walk's: the point call on spot at density, 1 thread, 241.7 M -> 197.7 M
-      // instructions (bench/kernels.py; point_taps itself ~201 M -> ~163 M).
+    if (size == 3) {
+      // A triangle four taps at a time (fetch_inside_x4, with the indices in lanes where the
+      // image allows: fetch_inside_x4_small), each point the same arithmetic as walk's: the
+      // interior rows' start + (i / S) e1, the boundary's face_point. The point call on spot at
+      // density, 1 thread: 241.7 M -> 197.7 M instructions with the interior rows in fours,
+      // -> ~150 M with the boundary too and the indices in lanes (bench/kernels.py).
       const float* texels = image.texels;
       const int64_t width = image.width;
-      auto one = [&](uint32_t i, uint32_t j, float* out) {
-        const glm::vec2 p = face_point(c, size, float(i) * invS, float(j) * invS);
-        fetch_inside(texels, width, origin, p.x, p.y, out);
+      const bool small = small_texels(image);
+      const int32_t width4 = int32_t(4 * width), origin4 = int32_t(4 * origin);
+      auto x4 = [&](f4 X, f4 Y, f4 v[4]) {
+        if (small) fetch_inside_x4_small(texels, width4, origin4, X, Y, v);
+        else fetch_inside_x4(texels, width, origin, X, Y, v);
       };
       const glm::vec2 e1 = c[1] - c[0], e2 = c[2] - c[0];
       const f4 lane = {0, 1, 2, 3};
-      for (uint32_t j = 0; j <= S; ++j) {
+      if (bnd) {
+        // Boundary slot k * S + p: (p, 0) on edge 0, (S - p, p) on edge 1, (0, S - p) on edge 2,
+        // at face_point's (c0 + x e1) + y e2. Lanes past the edge's end repeat its last point.
+        const f4 last = {float(S - 1), float(S - 1), float(S - 1), float(S - 1)}, zero = {0, 0, 0, 0};
+        const f4 fS = zero + float(S);
+        for (uint32_t k = 0; k < 3; ++k)
+          for (uint32_t p = 0; p < S; p += 4) {
+            f4 P = float(p) + lane;
+            P = P < last ? P : last;
+            const f4 a = k == 0 ? P : k == 1 ? fS - P : zero, b = k == 0 ? zero : k == 1 ? P : fS - P;
+            const f4 x = a * invS, y = b * invS;
+            f4 v[4];
+            x4((c[0].x + x * e1.x) + y * e2.x, (c[0].y + x * e1.y) + y * e2.y, v);
+            float* out = bnd + 4 * (k * S + p);
+            if (p + 4 <= S) {
+              store4(out, v[0]), store4(out + 4, v[1]), store4(out + 8, v[2]), store4(out + 12, v[3]);
+            } else {
+              for (uint32_t m = 0; m < S - p; ++m) store4(out + 4 * m, v[m]);
+            }
+          }
+      }
+      if (!interior) return;
+      for (uint32_t j = 1; j < S; ++j) {
         const uint32_t row = S - j;
-        if (j == 0 || j == S) {
-          if (bnd)
-            for (uint32_t i = 0; i <= row; ++i) one(i, j, bnd + 4 * boundary_slot(3, S, i, j));
-          continue;
-        }
-        if (bnd) one(0, j, bnd + 4 * boundary_slot(3, S, 0, j));
         const glm::vec2 start = c[0] + (float(j) * invS) * e2;
-        // Lanes past the row's end tap the row's start (inside the face) and are not stored.
+        // Lanes past the row's end repeat its last point (inside the face) and are not stored.
+        const f4 last = {float(row - 1), float(row - 1), float(row - 1), float(row - 1)};
         for (uint32_t i = 1; i < row; i += 4) {
-          const f4 I = float(i) + lane;
-          const i4 valid = float(row) > I;
+          f4 I = float(i) + lane;
+          I = I < last ? I : last;
           const f4 s = I * invS;
-          const f4 X = valid ? start.x + s * e1.x : start.x, Y = valid ? start.y + s * e1.y : start.y;
           f4 v[4];
-          fetch_inside_x4(texels, width, origin, X, Y, v);
-          const uint32_t n = std::min<uint32_t>(4, row - i);
-          for (uint32_t k = 0; k < n; ++k) store4(interior + 4 * (i - 1 + k), v[k]);
+          x4(start.x + s * e1.x, start.y + s * e1.y, v);
+          float* out = interior + 4 * (i - 1);
+          if (i + 4 <= row) {
+            store4(out, v[0]), store4(out + 4, v[1]), store4(out + 8, v[2]), store4(out + 12, v[3]);
+          } else {
+            for (uint32_t k = 0; k < row - i; ++k) store4(out + 4 * k, v[k]);
+          }
         }
         interior += next_row(j);
-        if (bnd) one(row, j, bnd + 4 * boundary_slot(3, S, row, j));
       }
       return;
     }

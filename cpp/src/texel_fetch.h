@@ -166,4 +166,31 @@ inline void fetch_inside_x4(const float* texels, int64_t width, int64_t origin, 
   }
 }
 
+typedef unsigned u4 __attribute__((vector_size(16)));
+
+// Whether fetch_inside_x4_small may tap `im`: every float index of its texels (4 per texel) fits
+// in int32, so the taps' indices are computed in vector lanes.
+inline bool small_texels(const Image& im) { return 4.0 * double(im.width) * double(im.height) < 2147483648.0; }
+
+// fetch_inside_x4 for an image that small_texels accepts: the texel indices too in vector lanes
+// (origin4 = 4 * origin, width4 = 4 * width: float indices), so each tap's address is one lane
+// read instead of a scalar multiply-add chain per tap (that chain was ~14 of a tap's ~50
+// instructions in the point rows on spot). The same taps, so the same values as fetch_inside_x4.
+inline void fetch_inside_x4_small(const float* texels, int32_t width4, int32_t origin4, f4 X, f4 Y, f4 out[4]) {
+  i4 ix = __builtin_convertvector(X, i4), iy = __builtin_convertvector(Y, i4);  // truncation = int(x)
+  ix += X < __builtin_convertvector(ix, f4);  // -1 in the lanes below their truncation: floor
+  iy += Y < __builtin_convertvector(iy, f4);
+  const f4 FX = X - __builtin_convertvector(ix, f4), FY = Y - __builtin_convertvector(iy, f4);
+  // Inside the image, so every index is in [0, 4 * width * height) and fits (small_texels).
+  const u4 index = (u4)(origin4 + iy * width4 + ix * 4);
+  for (int k = 0; k < 4; ++k) {
+    const float* a = texels + index[k];
+    const float* c = a + width4;
+    const f4 A = load4(a), B = load4(a + 4), C = load4(c), D = load4(c + 4);
+    const float fx = FX[k], fy = FY[k];
+    const f4 top = A + fx * (B - A), bottom = C + fx * (D - C);
+    out[k] = top + fy * (bottom - top);
+  }
+}
+
 }  // namespace meshcolors
