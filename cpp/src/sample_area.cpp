@@ -13,6 +13,10 @@
 // through the residual) and beats point at every r on spot.
 #include <algorithm>
 #include <memory>
+#include <type_traits>
+#if defined(__SSE__)
+#include <xmmintrin.h>
+#endif
 
 #include "big_buffer.h"
 #include "normal_map.h"
@@ -95,7 +99,9 @@ bool residual_triangle_inside(const Mesh& mesh, size_t f, uint32_t S, const Imag
       else fetch_inside_x4(texels, width, origin, X, Y, v);
     };
     const f4 lane = {0, 1, 2, 3};
-    for (uint32_t j = 0; j < S; ++j) {
+    // Row j of cells; row 0 (its B slots written, not added to) as its own instance, so the
+    // per-cell stores carry no branch on it.
+    auto cell_row = [&](uint32_t j, auto first_row) {
       const uint32_t cells = S - j;  // up-cells in the row; cells - 1 down-cells
       float* nb = num + 4 * slot_index(3, S, 0, j);
       float* nt = num + 4 * slot_index(3, S, 0, j + 1);
@@ -121,32 +127,40 @@ bool residual_triangle_inside(const Mesh& mesh, size_t f, uint32_t S, const Imag
         f4 U[4], D[4];
         x4(ux, uy, U);
         x4(down ? cx + down_offset.x : ux, down ? cy + down_offset.y : uy, D);
-        const uint32_t n = std::min<uint32_t>(4, cells - i0);
-        for (uint32_t k = 0; k < n; ++k) {
-          const uint32_t i = i0 + k;
+        // Cell i: has_down and first (i == 0) are constants in the full groups' calls, so the
+        // hat-weight sums and the branches fold away there.
+        auto cell = [&](uint32_t i, f4 u, f4 d, bool has_down, bool first) {
           const f4 Bn = load4(bb + 4 * (i + 1));
-          const f4 vu = U[k] - third * ((Bi + Bn) + Ti);
+          const f4 vu = u - third * ((Bi + Bn) + Ti);
           accB += vu;
           f4 accBn = vu, accTn = zero, Tn = zero;
           accT += vu;
-          const bool has_down = i + 1 < cells;
           if (has_down) {
             Tn = load4(bt + 4 * (i + 1));
-            const f4 vd = D[k] - third * ((Tn + Ti) + Bn);
+            const f4 vd = d - third * ((Tn + Ti) + Bn);
             accTn = vd;
             accT += vd;
             accBn += vd;
           }
-          const float dB = i == 0 ? d1 : d3, dT = i == 0 ? (has_down ? d2 : d1) : (has_down ? d3 : d2);
-          if (j == 0) store4(nb + 4 * i, zero + W * accB), db[i] = 0.0f + dB;
+          const float dB = first ? d1 : d3, dT = first ? (has_down ? d2 : d1) : (has_down ? d3 : d2);
+          if (first_row) store4(nb + 4 * i, zero + W * accB), db[i] = 0.0f + dB;
           else store4(nb + 4 * i, load4(nb + 4 * i) + W * accB), db[i] += dB;
           store4(nt + 4 * i, zero + W * accT), dt[i] = 0.0f + dT;
           Bi = Bn, Ti = Tn, accB = accBn, accT = accTn;
+        };
+        if (i0 > 0 && i0 + 4 < cells) {  // four cells, each with its down-cell
+          cell(i0, U[0], D[0], true, false), cell(i0 + 1, U[1], D[1], true, false);
+          cell(i0 + 2, U[2], D[2], true, false), cell(i0 + 3, U[3], D[3], true, false);
+          continue;
         }
+        const uint32_t n = std::min<uint32_t>(4, cells - i0);
+        for (uint32_t k = 0; k < n; ++k) cell(i0 + k, U[k], D[k], i0 + k + 1 < cells, i0 + k == 0);
       }
-      if (j == 0) store4(nb + 4 * cells, zero + W * accB), db[cells] = 0.0f + d1;  // the row's last B slot
+      if (first_row) store4(nb + 4 * cells, zero + W * accB), db[cells] = 0.0f + d1;  // the row's last B slot
       else store4(nb + 4 * cells, load4(nb + 4 * cells) + W * accB), db[cells] += d1;
-    }
+    };
+    cell_row(0, std::true_type{});
+    for (uint32_t j = 1; j < S; ++j) cell_row(j, std::false_type{});
     return true;
   }
   // More points per cell (a cell wider than a texel: the auto policy's coarse faces; on spot
@@ -212,6 +226,42 @@ bool residual_triangle_inside(const Mesh& mesh, size_t f, uint32_t S, const Imag
     }
   }
   return true;
+}
+
+// The slot index of each of a face's boundary slots k * S + pos (edge_point, then slot_index),
+// for `size` corners at S segments: built once per thread and level, so the area pass's two walks
+// over the boundary slots (their values in, their sums out) index a table instead of redoing the
+// lattice arithmetic per slot (~30 instructions a slot on spot).
+const uint32_t* boundary_slot_table(uint32_t size, uint32_t S) {
+  thread_local std::vector<uint32_t> tables[2][32];
+  std::vector<uint32_t>& t = tables[size == 3 ? 0 : 1][__builtin_ctz(S)];
+  if (t.empty()) {
+    t.resize(size_t(size) * S);
+    for (uint32_t k = 0; k < size; ++k)
+      for (uint32_t pos = 0; pos < S; ++pos) {
+        uint32_t i, j;
+        edge_point(size, S, k, pos, &i, &j);
+        t[size_t(k) * S + pos] = uint32_t(slot_index(size, S, i, j));
+      }
+  }
+  return t.data();
+}
+
+// a > b ? a : b and a < b ? a : b per lane (NaN in a gives b), as one instruction each where
+// there is one (the vector select of the generic form is three on SSE2).
+inline f4 max_or_b(f4 a, f4 b) {
+#if defined(__SSE__)
+  return (f4)_mm_max_ps((__m128)a, (__m128)b);
+#else
+  return a > b ? a : b;
+#endif
+}
+inline f4 min_or_b(f4 a, f4 b) {
+#if defined(__SSE__)
+  return (f4)_mm_min_ps((__m128)a, (__m128)b);
+#else
+  return a < b ? a : b;
+#endif
 }
 
 }  // namespace
@@ -301,9 +351,12 @@ std::vector<float> sample_area(SampleContext& ctx, std::vector<float>* residual,
   const bool clamp = ctx.clamp && !fit;
   const f4 L = load4(ctx.clamp_lo), H = load4(ctx.clamp_hi);
   typedef int i4 __attribute__((vector_size(16)));
-  auto put = [&](float* dst, f4 v, i4& changed) {
+  // With lo < hi in every channel, v > lo ? (v < hi ? v : hi) : lo is min(max(v, lo), hi) as
+  // max_or_b and min_or_b give them, bit for bit (NaN included): 2 instructions a sample, not 6.
+  const bool ordered = L[0] < H[0] && L[1] < H[1] && L[2] < H[2] && L[3] < H[3];
+  auto put = [&](float* dst, f4 v, i4& changed, auto fast) {
     if (clamp) {
-      const f4 w = v > L ? (v < H ? v : H) : L;
+      const f4 w = fast ? min_or_b(max_or_b(v, L), H) : v > L ? (v < H ? v : H) : L;
       changed -= w != v;
       v = w;
     }
@@ -328,10 +381,9 @@ std::vector<float> sample_area(SampleContext& ctx, std::vector<float>* residual,
       // The face's slot values: the interior point taps straight into their slots, the
       // boundary ones as slot_value gives them.
       point_taps(mesh, colors, ctx.images, f, bs, nullptr, true);
+      const uint32_t* bslot = boundary_slot_table(size, S);
       boundary_values(mesh, colors, f, c, [&](uint32_t k, uint32_t pos, const float* v) {
-        uint32_t i, j;
-        edge_point(size, S, k, pos, &i, &j);
-        store4(bs + 4 * slot_index(size, S, i, j), load4(v));
+        store4(bs + 4 * bslot[k * S + pos], load4(v));
       });
       integrate_face(mesh, f, S, ctx.images[mesh.face_image[f]], ctx.options, bs, ns, ds, ctx.weight_scale);
       float* bn = bnum.get() + 4 * first[f];
@@ -352,20 +404,21 @@ std::vector<float> sample_area(SampleContext& ctx, std::vector<float>* residual,
           }
           continue;
         }
-        for (uint32_t i = 0; i + 1 < row; ++i, dst += 4) {
-          const float d = d0[i];
-          const f4 p = load4(p0 + 4 * i);
-          put(dst, d > 0 ? p + load4(n0 + 4 * i) / d : p, changed);
-        }
+        auto write = [&](auto fast) {
+          for (uint32_t i = 0; i + 1 < row; ++i, dst += 4) {
+            const float d = d0[i];
+            const f4 p = load4(p0 + 4 * i);
+            put(dst, d > 0 ? p + load4(n0 + 4 * i) / d : p, changed, fast);
+          }
+        };
+        if (ordered) write(std::true_type{});
+        else write(std::false_type{});
       }
-      for (uint32_t k = 0; k < size; ++k)
-        for (uint32_t pos = 0; pos < S; ++pos) {
-          uint32_t i, j;
-          edge_point(size, S, k, pos, &i, &j);
-          const uint64_t slot = slot_index(size, S, i, j), b = uint64_t(k) * S + pos;
-          store4(bn + 4 * b, load4(ns + 4 * slot));
-          bd[b] = ds[slot];
-        }
+      for (uint32_t b = 0; b < size * S; ++b) {
+        const uint32_t slot = bslot[b];
+        store4(bn + 4 * b, load4(ns + 4 * slot));
+        bd[b] = ds[slot];
+      }
     }
     counts[begin / grain] = total(changed);
     // Kept for the next chunk up to a face at r = 9 (131 k slots, ~4.7 MB over the three).
@@ -383,7 +436,7 @@ std::vector<float> sample_area(SampleContext& ctx, std::vector<float>* residual,
     for (uint64_t s = 0; s < NB; ++s) {
       f4 v = load4(c + 4 * s);
       if (rm[s] > 0) v += load4(rn + 4 * s) / rm[s];
-      put(c + 4 * s, v, changed);
+      put(c + 4 * s, v, changed, std::false_type{});
     }
     counts.back() = total(changed);
     ctx.clamped = 0;
