@@ -175,55 +175,98 @@ bool residual_triangle_inside(const Mesh& mesh, size_t f, uint32_t S, const Imag
   const int32_t width4 = int32_t(4 * width), origin4 = int32_t(4 * origin);
   std::fill(den, den + slot_count(3, S), 0.0f);
   const size_t Q4 = (Q + 3) / 4 * 4;
-  thread_local std::vector<f4> table;  // per point: phi0, phi1, phi2, w0, w1, w2
-  thread_local std::vector<float> ps, pt;
-  if (table.size() < 6 * Q) table.resize(6 * Q);  // grown only: a resize up zero-fills
-  if (ps.size() < Q4) ps.resize(Q4), pt.resize(Q4);
-  float d[3] = {0, 0, 0};
-  for (size_t q = 0; q < Q; ++q) {
-    const QuadPoint& p = rule[q];
-    const float phi0 = 1 - p.s - p.t, phi1 = p.s, phi2 = p.t;
-    const float wf = float(cell_area * p.w);
-    const float w0 = wf * phi0, w1 = wf * phi1, w2 = wf * phi2;
-    const float v[6] = {phi0, phi1, phi2, w0, w1, w2};
-    for (int k = 0; k < 6; ++k) table[6 * q + k] = f4{v[k], v[k], v[k], v[k]};
-    d[0] += w0, d[1] += w1, d[2] += w2;
-    ps[q] = p.s, pt[q] = p.t;
+  // What depends on the rule alone (hat values, positions) is kept per thread and rule (cell_rule
+  // keeps its rules for the thread's life, so their addresses name them). A rule of equal weights (cell_rule's centroid rules)
+  // gives every point the weight wf = float(cell_area * w), so w_k = wf * phi_k is one multiply in
+  // the point loop and the sums d one vector add a point, instead of a table of six broadcasts
+  // per point rebuilt for every face (on spot at auto levels that rebuild was ~77 M of the area
+  // call's 344 M instructions). Same products and sums in the same order, so the same values.
+  struct RuleCache {
+    const QuadPoint* key = nullptr;
+    size_t size = 0;
+    bool uniform = false;
+    std::vector<f4> phi;  // per point: phi0, phi1, phi2 (broadcast), {phi0, phi1, phi2, 0}
+    std::vector<float> ps, pt;
+  };
+  thread_local std::vector<std::unique_ptr<RuleCache>> caches;  // one per rule (a few subdivisions)
+  RuleCache* found = nullptr;
+  for (auto& c : caches)
+    if (c->key == rule.data() && c->size == Q) found = c.get();
+  if (!found) caches.push_back(std::make_unique<RuleCache>()), found = caches.back().get();
+  RuleCache& cache = *found;
+  if (cache.key != rule.data() || cache.size != Q) {
+    cache.key = rule.data(), cache.size = Q, cache.uniform = true;
+    cache.phi.resize(4 * Q), cache.ps.resize(Q4), cache.pt.resize(Q4);
+    for (size_t q = 0; q < Q; ++q) {
+      const QuadPoint& p = rule[q];
+      const float phi0 = 1 - p.s - p.t, phi1 = p.s, phi2 = p.t;
+      cache.phi[4 * q] = f4{phi0, phi0, phi0, phi0}, cache.phi[4 * q + 1] = f4{phi1, phi1, phi1, phi1};
+      cache.phi[4 * q + 2] = f4{phi2, phi2, phi2, phi2}, cache.phi[4 * q + 3] = f4{phi0, phi1, phi2, 0};
+      cache.ps[q] = p.s, cache.pt[q] = p.t;
+      cache.uniform = cache.uniform && p.w == rule[0].w;
+    }
+    for (size_t q = Q; q < Q4; ++q) cache.ps[q] = rule[0].s, cache.pt[q] = rule[0].t;  // taps not used: a point of the cell
   }
-  for (size_t q = Q; q < Q4; ++q) ps[q] = rule[0].s, pt[q] = rule[0].t;  // taps not used: a point of the cell
-  for (uint32_t j = 0; j < S; ++j) {
-    const uint64_t row = slot_index(3, S, 0, j), next = slot_index(3, S, 0, j + 1);
-    for (uint32_t i = 0; i + j < S; ++i) {
-      for (int inverted = 0; inverted < 2; ++inverted) {
-        if (inverted && i + j + 2 > S) continue;
-        uint64_t sl[3];
-        if (!inverted) sl[0] = row + i, sl[1] = row + i + 1, sl[2] = next + i;
-        else sl[0] = next + i + 1, sl[1] = next + i, sl[2] = row + i + 1;
-        const float ci = inverted ? float(i + 1) : float(i), cj = inverted ? float(j + 1) : float(j);
-        const float sign = inverted ? -invS : invS;
-        const glm::vec2 o = t0 + (ci * invS) * t1 + (cj * invS) * t2;
-        const glm::vec2 a = sign * t1, b = sign * t2;
-        const f4 B0 = load4(base + 4 * sl[0]), B1 = load4(base + 4 * sl[1]), B2 = load4(base + 4 * sl[2]);
-        f4 acc0 = {0, 0, 0, 0}, acc1 = acc0, acc2 = acc0;
-        for (size_t q0 = 0; q0 < Q; q0 += 4) {
-          const f4 S4 = load4(ps.data() + q0), T4 = load4(pt.data() + q0);
-          f4 tap[4];
-          const f4 X = (o.x + S4 * a.x) + T4 * b.x, Y = (o.y + S4 * a.y) + T4 * b.y;
-          if (small) fetch_inside_x4_small(texels, width4, origin4, X, Y, tap);
-          else fetch_inside_x4(texels, width, origin, X, Y, tap);
-          const size_t n = std::min<size_t>(4, Q - q0);
-          for (size_t k = 0; k < n; ++k) {
-            const f4* e = table.data() + 6 * (q0 + k);
-            const f4 v = ((tap[k] - e[0] * B0) - e[1] * B1) - e[2] * B2;
-            acc0 += e[3] * v, acc1 += e[4] * v, acc2 += e[5] * v;
+  const float* ps = cache.ps.data();
+  const float* pt = cache.pt.data();
+  float d[3] = {0, 0, 0};
+  // The cell walk; weight(e, q, k) is point q's w_k (e: its hat values in the cache).
+  auto walk = [&](const auto& weight) {
+    for (uint32_t j = 0; j < S; ++j) {
+      const uint64_t row = slot_index(3, S, 0, j), next = slot_index(3, S, 0, j + 1);
+      for (uint32_t i = 0; i + j < S; ++i) {
+        for (int inverted = 0; inverted < 2; ++inverted) {
+          if (inverted && i + j + 2 > S) continue;
+          uint64_t sl[3];
+          if (!inverted) sl[0] = row + i, sl[1] = row + i + 1, sl[2] = next + i;
+          else sl[0] = next + i + 1, sl[1] = next + i, sl[2] = row + i + 1;
+          const float ci = inverted ? float(i + 1) : float(i), cj = inverted ? float(j + 1) : float(j);
+          const float sign = inverted ? -invS : invS;
+          const glm::vec2 o = t0 + (ci * invS) * t1 + (cj * invS) * t2;
+          const glm::vec2 a = sign * t1, b = sign * t2;
+          const f4 B0 = load4(base + 4 * sl[0]), B1 = load4(base + 4 * sl[1]), B2 = load4(base + 4 * sl[2]);
+          f4 acc0 = {0, 0, 0, 0}, acc1 = acc0, acc2 = acc0;
+          for (size_t q0 = 0; q0 < Q; q0 += 4) {
+            const f4 S4 = load4(ps + q0), T4 = load4(pt + q0);
+            f4 tap[4];
+            const f4 X = (o.x + S4 * a.x) + T4 * b.x, Y = (o.y + S4 * a.y) + T4 * b.y;
+            if (small) fetch_inside_x4_small(texels, width4, origin4, X, Y, tap);
+            else fetch_inside_x4(texels, width, origin, X, Y, tap);
+            const size_t n = std::min<size_t>(4, Q - q0);
+            for (size_t k = 0; k < n; ++k) {
+              const size_t q = q0 + k;
+              const f4* e = cache.phi.data() + 4 * q;
+              const f4 v = ((tap[k] - e[0] * B0) - e[1] * B1) - e[2] * B2;
+              acc0 += weight(e, q, 0) * v, acc1 += weight(e, q, 1) * v, acc2 += weight(e, q, 2) * v;
+            }
           }
+          store4(num + 4 * sl[0], load4(num + 4 * sl[0]) + acc0);
+          store4(num + 4 * sl[1], load4(num + 4 * sl[1]) + acc1);
+          store4(num + 4 * sl[2], load4(num + 4 * sl[2]) + acc2);
+          den[sl[0]] += d[0], den[sl[1]] += d[1], den[sl[2]] += d[2];
         }
-        store4(num + 4 * sl[0], load4(num + 4 * sl[0]) + acc0);
-        store4(num + 4 * sl[1], load4(num + 4 * sl[1]) + acc1);
-        store4(num + 4 * sl[2], load4(num + 4 * sl[2]) + acc2);
-        den[sl[0]] += d[0], den[sl[1]] += d[1], den[sl[2]] += d[2];
       }
     }
+  };
+  if (cache.uniform) {
+    const float wf = float(cell_area * rule[0].w);
+    f4 D = {0, 0, 0, 0};
+    for (size_t q = 0; q < Q; ++q) D += wf * cache.phi[4 * q + 3];  // lane k: d[k] += wf * phi_k
+    d[0] = D[0], d[1] = D[1], d[2] = D[2];
+    walk([wf](const f4* e, size_t, int k) { return wf * e[k]; });
+  } else {
+    thread_local std::vector<f4> table;  // per point: w0, w1, w2 (broadcast)
+    if (table.size() < 3 * Q) table.resize(3 * Q);  // grown only: a resize up zero-fills
+    for (size_t q = 0; q < Q; ++q) {
+      const QuadPoint& p = rule[q];
+      const float phi0 = 1 - p.s - p.t, phi1 = p.s, phi2 = p.t;
+      const float wf = float(cell_area * p.w);
+      const float w0 = wf * phi0, w1 = wf * phi1, w2 = wf * phi2;
+      table[3 * q] = f4{w0, w0, w0, w0}, table[3 * q + 1] = f4{w1, w1, w1, w1}, table[3 * q + 2] = f4{w2, w2, w2, w2};
+      d[0] += w0, d[1] += w1, d[2] += w2;
+    }
+    const f4* w = table.data();
+    walk([w](const f4*, size_t q, int k) { return w[3 * q + k]; });
   }
   return true;
 }
