@@ -89,9 +89,10 @@ bool residual_triangle_inside(const Mesh& mesh, size_t f, uint32_t S, const Imag
     // they are taken once: d1 = w1, d2 = w1 + w1, d3 = d2 + w1 (a slot's first cell in a row
     // adds d1, later ones d3, ...; what the per-cell adds gave, bit for bit).
     const float d1 = w1, d2 = d1 + w1, d3 = d2 + w1;
-    // The taps four cells at a time (fetch_inside_x4 at the same points, corner + offset), then
-    // consumed cell by cell as before: on spot at density, 1 thread, the area call ~868 M -> see
-    // the commit (bench/kernels.py).
+    // The taps four cells at a time (fetch_inside_x4 at the same points, corner + offset; with
+    // the indices in lanes this now beats the scalar taps), then consumed cell by cell as before:
+    // with d1..d3, the branch-free full groups and row 0 apart, the area call on spot at density,
+    // 1 thread, went 868.3 M -> 682.0 M instructions (bench/kernels.py; with the point changes).
     const bool small = small_texels(image);
     const int32_t width4 = int32_t(4 * width), origin4 = int32_t(4 * origin);
     auto x4 = [&](f4 X, f4 Y, f4 v[4]) {
@@ -101,7 +102,7 @@ bool residual_triangle_inside(const Mesh& mesh, size_t f, uint32_t S, const Imag
     const f4 lane = {0, 1, 2, 3};
     // Row j of cells; row 0 (its B slots written, not added to) as its own instance, so the
     // per-cell stores carry no branch on it.
-    auto cell_row = [&](uint32_t j, auto first_row) {
+    auto cell_row = [&](uint32_t j, auto first_row) __attribute__((always_inline)) {
       const uint32_t cells = S - j;  // up-cells in the row; cells - 1 down-cells
       float* nb = num + 4 * slot_index(3, S, 0, j);
       float* nt = num + 4 * slot_index(3, S, 0, j + 1);
@@ -129,7 +130,7 @@ bool residual_triangle_inside(const Mesh& mesh, size_t f, uint32_t S, const Imag
         x4(down ? cx + down_offset.x : ux, down ? cy + down_offset.y : uy, D);
         // Cell i: has_down and first (i == 0) are constants in the full groups' calls, so the
         // hat-weight sums and the branches fold away there.
-        auto cell = [&](uint32_t i, f4 u, f4 d, bool has_down, bool first) {
+        auto cell = [&](uint32_t i, f4 u, f4 d, bool has_down, bool first) __attribute__((always_inline)) {
           const f4 Bn = load4(bb + 4 * (i + 1));
           const f4 vu = u - third * ((Bi + Bn) + Ti);
           accB += vu;
@@ -170,104 +171,109 @@ bool residual_triangle_inside(const Mesh& mesh, size_t f, uint32_t S, const Imag
   // (fetch_inside_x4). Each point's residual and its sums are the same operations in the same
   // order as before, so the same values (spot at auto levels, 1 thread, the whole area call:
   // 448.8 M -> 387.2 M instructions with the tables' growth below, bench/kernels.py --policy auto).
-  std::fill(num, num + 4 * slot_count(3, S), 0.0f);
-  const bool small = small_texels(image);
-  const int32_t width4 = int32_t(4 * width), origin4 = int32_t(4 * origin);
-  std::fill(den, den + slot_count(3, S), 0.0f);
-  const size_t Q4 = (Q + 3) / 4 * 4;
-  // What depends on the rule alone (hat values, positions) is kept per thread and rule (cell_rule
-  // keeps its rules for the thread's life, so their addresses name them). A rule of equal weights (cell_rule's centroid rules)
-  // gives every point the weight wf = float(cell_area * w), so w_k = wf * phi_k is one multiply in
-  // the point loop and the sums d one vector add a point, instead of a table of six broadcasts
-  // per point rebuilt for every face (on spot at auto levels that rebuild was ~77 M of the area
-  // call's 344 M instructions). Same products and sums in the same order, so the same values.
-  struct RuleCache {
-    const QuadPoint* key = nullptr;
-    size_t size = 0;
-    bool uniform = false;
-    std::vector<f4> phi;  // per point: phi0, phi1, phi2 (broadcast), {phi0, phi1, phi2, 0}
-    std::vector<float> ps, pt;
-  };
-  thread_local std::vector<std::unique_ptr<RuleCache>> caches;  // one per rule (a few subdivisions)
-  RuleCache* found = nullptr;
-  for (auto& c : caches)
-    if (c->key == rule.data() && c->size == Q) found = c.get();
-  if (!found) caches.push_back(std::make_unique<RuleCache>()), found = caches.back().get();
-  RuleCache& cache = *found;
-  if (cache.key != rule.data() || cache.size != Q) {
-    cache.key = rule.data(), cache.size = Q, cache.uniform = true;
-    cache.phi.resize(4 * Q), cache.ps.resize(Q4), cache.pt.resize(Q4);
-    for (size_t q = 0; q < Q; ++q) {
-      const QuadPoint& p = rule[q];
-      const float phi0 = 1 - p.s - p.t, phi1 = p.s, phi2 = p.t;
-      cache.phi[4 * q] = f4{phi0, phi0, phi0, phi0}, cache.phi[4 * q + 1] = f4{phi1, phi1, phi1, phi1};
-      cache.phi[4 * q + 2] = f4{phi2, phi2, phi2, phi2}, cache.phi[4 * q + 3] = f4{phi0, phi1, phi2, 0};
-      cache.ps[q] = p.s, cache.pt[q] = p.t;
-      cache.uniform = cache.uniform && p.w == rule[0].w;
+  // Kept out of line: inlined here, it changed GCC's inlining of the centroid loop above
+  // (+33 M instructions on spot at density).
+  auto multi = [&]() __attribute__((noinline)) {
+    std::fill(num, num + 4 * slot_count(3, S), 0.0f);
+    const bool small = small_texels(image);
+    const int32_t width4 = int32_t(4 * width), origin4 = int32_t(4 * origin);
+    std::fill(den, den + slot_count(3, S), 0.0f);
+    const size_t Q4 = (Q + 3) / 4 * 4;
+    // What depends on the rule alone (hat values, positions) is kept per thread and rule (cell_rule
+    // keeps its rules for the thread's life, so their addresses name them). A rule of equal weights (cell_rule's centroid rules)
+    // gives every point the weight wf = float(cell_area * w), so w_k = wf * phi_k is one multiply in
+    // the point loop and the sums d one vector add a point, instead of a table of six broadcasts
+    // per point rebuilt for every face (on spot at auto levels that rebuild was ~77 M of the area
+    // call's 344 M instructions). Same products and sums in the same order, so the same values.
+    struct RuleCache {
+      const QuadPoint* key = nullptr;
+      size_t size = 0;
+      bool uniform = false;
+      std::vector<f4> phi;  // per point: phi0, phi1, phi2 (broadcast), {phi0, phi1, phi2, 0}
+      std::vector<float> ps, pt;
+    };
+    thread_local std::vector<std::unique_ptr<RuleCache>> caches;  // one per rule (a few subdivisions)
+    RuleCache* found = nullptr;
+    for (auto& c : caches)
+      if (c->key == rule.data() && c->size == Q) found = c.get();
+    if (!found) caches.push_back(std::make_unique<RuleCache>()), found = caches.back().get();
+    RuleCache& cache = *found;
+    if (cache.key != rule.data() || cache.size != Q) {
+      cache.key = rule.data(), cache.size = Q, cache.uniform = true;
+      cache.phi.resize(4 * Q), cache.ps.resize(Q4), cache.pt.resize(Q4);
+      for (size_t q = 0; q < Q; ++q) {
+        const QuadPoint& p = rule[q];
+        const float phi0 = 1 - p.s - p.t, phi1 = p.s, phi2 = p.t;
+        cache.phi[4 * q] = f4{phi0, phi0, phi0, phi0}, cache.phi[4 * q + 1] = f4{phi1, phi1, phi1, phi1};
+        cache.phi[4 * q + 2] = f4{phi2, phi2, phi2, phi2}, cache.phi[4 * q + 3] = f4{phi0, phi1, phi2, 0};
+        cache.ps[q] = p.s, cache.pt[q] = p.t;
+        cache.uniform = cache.uniform && p.w == rule[0].w;
+      }
+      for (size_t q = Q; q < Q4; ++q) cache.ps[q] = rule[0].s, cache.pt[q] = rule[0].t;  // taps not used: a point of the cell
     }
-    for (size_t q = Q; q < Q4; ++q) cache.ps[q] = rule[0].s, cache.pt[q] = rule[0].t;  // taps not used: a point of the cell
-  }
-  const float* ps = cache.ps.data();
-  const float* pt = cache.pt.data();
-  float d[3] = {0, 0, 0};
-  // The cell walk; weight(e, q, k) is point q's w_k (e: its hat values in the cache).
-  auto walk = [&](const auto& weight) {
-    for (uint32_t j = 0; j < S; ++j) {
-      const uint64_t row = slot_index(3, S, 0, j), next = slot_index(3, S, 0, j + 1);
-      for (uint32_t i = 0; i + j < S; ++i) {
-        for (int inverted = 0; inverted < 2; ++inverted) {
-          if (inverted && i + j + 2 > S) continue;
-          uint64_t sl[3];
-          if (!inverted) sl[0] = row + i, sl[1] = row + i + 1, sl[2] = next + i;
-          else sl[0] = next + i + 1, sl[1] = next + i, sl[2] = row + i + 1;
-          const float ci = inverted ? float(i + 1) : float(i), cj = inverted ? float(j + 1) : float(j);
-          const float sign = inverted ? -invS : invS;
-          const glm::vec2 o = t0 + (ci * invS) * t1 + (cj * invS) * t2;
-          const glm::vec2 a = sign * t1, b = sign * t2;
-          const f4 B0 = load4(base + 4 * sl[0]), B1 = load4(base + 4 * sl[1]), B2 = load4(base + 4 * sl[2]);
-          f4 acc0 = {0, 0, 0, 0}, acc1 = acc0, acc2 = acc0;
-          for (size_t q0 = 0; q0 < Q; q0 += 4) {
-            const f4 S4 = load4(ps + q0), T4 = load4(pt + q0);
-            f4 tap[4];
-            const f4 X = (o.x + S4 * a.x) + T4 * b.x, Y = (o.y + S4 * a.y) + T4 * b.y;
-            if (small) fetch_inside_x4_small(texels, width4, origin4, X, Y, tap);
-            else fetch_inside_x4(texels, width, origin, X, Y, tap);
-            const size_t n = std::min<size_t>(4, Q - q0);
-            for (size_t k = 0; k < n; ++k) {
-              const size_t q = q0 + k;
-              const f4* e = cache.phi.data() + 4 * q;
-              const f4 v = ((tap[k] - e[0] * B0) - e[1] * B1) - e[2] * B2;
-              acc0 += weight(e, q, 0) * v, acc1 += weight(e, q, 1) * v, acc2 += weight(e, q, 2) * v;
+    const float* ps = cache.ps.data();
+    const float* pt = cache.pt.data();
+    float d[3] = {0, 0, 0};
+    // The cell walk; weight(e, q, k) is point q's w_k (e: its hat values in the cache).
+    auto walk = [&](const auto& weight) {
+      for (uint32_t j = 0; j < S; ++j) {
+        const uint64_t row = slot_index(3, S, 0, j), next = slot_index(3, S, 0, j + 1);
+        for (uint32_t i = 0; i + j < S; ++i) {
+          for (int inverted = 0; inverted < 2; ++inverted) {
+            if (inverted && i + j + 2 > S) continue;
+            uint64_t sl[3];
+            if (!inverted) sl[0] = row + i, sl[1] = row + i + 1, sl[2] = next + i;
+            else sl[0] = next + i + 1, sl[1] = next + i, sl[2] = row + i + 1;
+            const float ci = inverted ? float(i + 1) : float(i), cj = inverted ? float(j + 1) : float(j);
+            const float sign = inverted ? -invS : invS;
+            const glm::vec2 o = t0 + (ci * invS) * t1 + (cj * invS) * t2;
+            const glm::vec2 a = sign * t1, b = sign * t2;
+            const f4 B0 = load4(base + 4 * sl[0]), B1 = load4(base + 4 * sl[1]), B2 = load4(base + 4 * sl[2]);
+            f4 acc0 = {0, 0, 0, 0}, acc1 = acc0, acc2 = acc0;
+            for (size_t q0 = 0; q0 < Q; q0 += 4) {
+              const f4 S4 = load4(ps + q0), T4 = load4(pt + q0);
+              f4 tap[4];
+              const f4 X = (o.x + S4 * a.x) + T4 * b.x, Y = (o.y + S4 * a.y) + T4 * b.y;
+              if (small) fetch_inside_x4_small(texels, width4, origin4, X, Y, tap);
+              else fetch_inside_x4(texels, width, origin, X, Y, tap);
+              const size_t n = std::min<size_t>(4, Q - q0);
+              for (size_t k = 0; k < n; ++k) {
+                const size_t q = q0 + k;
+                const f4* e = cache.phi.data() + 4 * q;
+                const f4 v = ((tap[k] - e[0] * B0) - e[1] * B1) - e[2] * B2;
+                acc0 += weight(e, q, 0) * v, acc1 += weight(e, q, 1) * v, acc2 += weight(e, q, 2) * v;
+              }
             }
+            store4(num + 4 * sl[0], load4(num + 4 * sl[0]) + acc0);
+            store4(num + 4 * sl[1], load4(num + 4 * sl[1]) + acc1);
+            store4(num + 4 * sl[2], load4(num + 4 * sl[2]) + acc2);
+            den[sl[0]] += d[0], den[sl[1]] += d[1], den[sl[2]] += d[2];
           }
-          store4(num + 4 * sl[0], load4(num + 4 * sl[0]) + acc0);
-          store4(num + 4 * sl[1], load4(num + 4 * sl[1]) + acc1);
-          store4(num + 4 * sl[2], load4(num + 4 * sl[2]) + acc2);
-          den[sl[0]] += d[0], den[sl[1]] += d[1], den[sl[2]] += d[2];
         }
       }
+    };
+    if (cache.uniform) {
+      const float wf = float(cell_area * rule[0].w);
+      f4 D = {0, 0, 0, 0};
+      for (size_t q = 0; q < Q; ++q) D += wf * cache.phi[4 * q + 3];  // lane k: d[k] += wf * phi_k
+      d[0] = D[0], d[1] = D[1], d[2] = D[2];
+      walk([wf](const f4* e, size_t, int k) { return wf * e[k]; });
+    } else {
+      thread_local std::vector<f4> table;  // per point: w0, w1, w2 (broadcast)
+      if (table.size() < 3 * Q) table.resize(3 * Q);  // grown only: a resize up zero-fills
+      for (size_t q = 0; q < Q; ++q) {
+        const QuadPoint& p = rule[q];
+        const float phi0 = 1 - p.s - p.t, phi1 = p.s, phi2 = p.t;
+        const float wf = float(cell_area * p.w);
+        const float w0 = wf * phi0, w1 = wf * phi1, w2 = wf * phi2;
+        table[3 * q] = f4{w0, w0, w0, w0}, table[3 * q + 1] = f4{w1, w1, w1, w1}, table[3 * q + 2] = f4{w2, w2, w2, w2};
+        d[0] += w0, d[1] += w1, d[2] += w2;
+      }
+      const f4* w = table.data();
+      walk([w](const f4*, size_t q, int k) { return w[3 * q + k]; });
     }
   };
-  if (cache.uniform) {
-    const float wf = float(cell_area * rule[0].w);
-    f4 D = {0, 0, 0, 0};
-    for (size_t q = 0; q < Q; ++q) D += wf * cache.phi[4 * q + 3];  // lane k: d[k] += wf * phi_k
-    d[0] = D[0], d[1] = D[1], d[2] = D[2];
-    walk([wf](const f4* e, size_t, int k) { return wf * e[k]; });
-  } else {
-    thread_local std::vector<f4> table;  // per point: w0, w1, w2 (broadcast)
-    if (table.size() < 3 * Q) table.resize(3 * Q);  // grown only: a resize up zero-fills
-    for (size_t q = 0; q < Q; ++q) {
-      const QuadPoint& p = rule[q];
-      const float phi0 = 1 - p.s - p.t, phi1 = p.s, phi2 = p.t;
-      const float wf = float(cell_area * p.w);
-      const float w0 = wf * phi0, w1 = wf * phi1, w2 = wf * phi2;
-      table[3 * q] = f4{w0, w0, w0, w0}, table[3 * q + 1] = f4{w1, w1, w1, w1}, table[3 * q + 2] = f4{w2, w2, w2, w2};
-      d[0] += w0, d[1] += w1, d[2] += w2;
-    }
-    const f4* w = table.data();
-    walk([w](const f4*, size_t q, int k) { return w[3 * q + k]; });
-  }
+  multi();
   return true;
 }
 
