@@ -13,6 +13,10 @@
 // through the residual) and beats point at every r on spot.
 #include <algorithm>
 #include <memory>
+#include <type_traits>
+#if defined(__SSE__)
+#include <xmmintrin.h>
+#endif
 
 #include "big_buffer.h"
 #include "normal_map.h"
@@ -81,7 +85,24 @@ bool residual_triangle_inside(const Mesh& mesh, size_t f, uint32_t S, const Imag
     const glm::vec2 up_offset = q.s * dx + q.t * dy, down_offset = dx + dy - up_offset;
     const f4 zero = {0, 0, 0, 0};
     (void)phi0, (void)phi2, (void)w0, (void)w2;
-    for (uint32_t j = 0; j < S; ++j) {
+    // The sums of the hat weights are the same w1 terms in the same order for every row, so
+    // they are taken once: d1 = w1, d2 = w1 + w1, d3 = d2 + w1 (a slot's first cell in a row
+    // adds d1, later ones d3, ...; what the per-cell adds gave, bit for bit).
+    const float d1 = w1, d2 = d1 + w1, d3 = d2 + w1;
+    // The taps four cells at a time (fetch_inside_x4 at the same points, corner + offset; with
+    // the indices in lanes this now beats the scalar taps), then consumed cell by cell as before:
+    // with d1..d3, the branch-free full groups and row 0 apart, the area call on spot at density,
+    // 1 thread, went 868.3 M -> 682.0 M instructions (bench/kernels.py; with the point changes).
+    const bool small = small_texels(image);
+    const int32_t width4 = int32_t(4 * width), origin4 = int32_t(4 * origin);
+    auto x4 = [&](f4 X, f4 Y, f4 v[4]) {
+      if (small) fetch_inside_x4_small(texels, width4, origin4, X, Y, v);
+      else fetch_inside_x4(texels, width, origin, X, Y, v);
+    };
+    const f4 lane = {0, 1, 2, 3};
+    // Row j of cells; row 0 (its B slots written, not added to) as its own instance, so the
+    // per-cell stores carry no branch on it.
+    auto cell_row = [&](uint32_t j, auto first_row) __attribute__((always_inline)) {
       const uint32_t cells = S - j;  // up-cells in the row; cells - 1 down-cells
       float* nb = num + 4 * slot_index(3, S, 0, j);
       float* nt = num + 4 * slot_index(3, S, 0, j + 1);
@@ -92,36 +113,55 @@ bool residual_triangle_inside(const Mesh& mesh, size_t f, uint32_t S, const Imag
       const glm::vec2 row = t0 + float(j) * dy;
       f4 Bi = load4(bb), Ti = load4(bt);
       f4 accB = zero, accT = zero;  // unweighted sums for B_i and T_i so far
-      float dB = 0, dT = 0;
       // Row j's B slots were written by row j - 1 (its T slots) and are added to; its T slots
       // (and row 0's B slots) are written here first, as 0 + sum (what the zero fill and the add
-      // gave): no fill. (Four taps at once, fetch_inside_x4, took more instructions here than
-      // these scalar ones: 892 M against 872 M on spot at density.)
-      for (uint32_t i = 0; i < cells; ++i) {
-        const glm::vec2 corner = row + float(i) * dx;
-        const f4 Bn = load4(bb + 4 * (i + 1));
-        const glm::vec2 pu = corner + up_offset;
-        const f4 vu = fetch_inside4(texels, width, origin, pu.x, pu.y) - third * ((Bi + Bn) + Ti);
-        accB += vu, dB += w1;
-        f4 accBn = vu, accTn = zero, Tn = zero;
-        float dBn = w1, dTn = 0;
-        accT += vu, dT += w1;
-        if (i + 1 < cells) {
-          Tn = load4(bt + 4 * (i + 1));
-          const glm::vec2 pd = corner + down_offset;
-          const f4 vd = fetch_inside4(texels, width, origin, pd.x, pd.y) - third * ((Tn + Ti) + Bn);
-          accTn = vd, dTn = w1;
-          accT += vd, dT += w1;
-          accBn += vd, dBn += w1;
+      // gave): no fill.
+      const f4 last = zero + float(cells - 1);
+      for (uint32_t i0 = 0; i0 < cells; i0 += 4) {
+        // Up-cell i's point corner_i + up_offset, down-cell i's corner_i + down_offset (lanes
+        // past the row's last cell repeat its up point, inside the face; not used).
+        f4 I = float(i0) + lane;
+        const i4 down = I < last;
+        I = I < last ? I : last;
+        const f4 cx = row.x + I * dx.x, cy = row.y + I * dx.y;
+        const f4 ux = cx + up_offset.x, uy = cy + up_offset.y;
+        f4 U[4], D[4];
+        x4(ux, uy, U);
+        x4(down ? cx + down_offset.x : ux, down ? cy + down_offset.y : uy, D);
+        // Cell i: has_down and first (i == 0) are constants in the full groups' calls, so the
+        // hat-weight sums and the branches fold away there.
+        auto cell = [&](uint32_t i, f4 u, f4 d, bool has_down, bool first) __attribute__((always_inline)) {
+          const f4 Bn = load4(bb + 4 * (i + 1));
+          const f4 vu = u - third * ((Bi + Bn) + Ti);
+          accB += vu;
+          f4 accBn = vu, accTn = zero, Tn = zero;
+          accT += vu;
+          if (has_down) {
+            Tn = load4(bt + 4 * (i + 1));
+            const f4 vd = d - third * ((Tn + Ti) + Bn);
+            accTn = vd;
+            accT += vd;
+            accBn += vd;
+          }
+          const float dB = first ? d1 : d3, dT = first ? (has_down ? d2 : d1) : (has_down ? d3 : d2);
+          if (first_row) store4(nb + 4 * i, zero + W * accB), db[i] = 0.0f + dB;
+          else store4(nb + 4 * i, load4(nb + 4 * i) + W * accB), db[i] += dB;
+          store4(nt + 4 * i, zero + W * accT), dt[i] = 0.0f + dT;
+          Bi = Bn, Ti = Tn, accB = accBn, accT = accTn;
+        };
+        if (i0 > 0 && i0 + 4 < cells) {  // four cells, each with its down-cell
+          cell(i0, U[0], D[0], true, false), cell(i0 + 1, U[1], D[1], true, false);
+          cell(i0 + 2, U[2], D[2], true, false), cell(i0 + 3, U[3], D[3], true, false);
+          continue;
         }
-        if (j == 0) store4(nb + 4 * i, zero + W * accB), db[i] = 0.0f + dB;
-        else store4(nb + 4 * i, load4(nb + 4 * i) + W * accB), db[i] += dB;
-        store4(nt + 4 * i, zero + W * accT), dt[i] = 0.0f + dT;
-        Bi = Bn, Ti = Tn, accB = accBn, dB = dBn, accT = accTn, dT = dTn;
+        const uint32_t n = std::min<uint32_t>(4, cells - i0);
+        for (uint32_t k = 0; k < n; ++k) cell(i0 + k, U[k], D[k], i0 + k + 1 < cells, i0 + k == 0);
       }
-      if (j == 0) store4(nb + 4 * cells, zero + W * accB), db[cells] = 0.0f + dB;  // the row's last B slot
-      else store4(nb + 4 * cells, load4(nb + 4 * cells) + W * accB), db[cells] += dB;
-    }
+      if (first_row) store4(nb + 4 * cells, zero + W * accB), db[cells] = 0.0f + d1;  // the row's last B slot
+      else store4(nb + 4 * cells, load4(nb + 4 * cells) + W * accB), db[cells] += d1;
+    };
+    cell_row(0, std::true_type{});
+    for (uint32_t j = 1; j < S; ++j) cell_row(j, std::false_type{});
     return true;
   }
   // More points per cell (a cell wider than a texel: the auto policy's coarse faces; on spot
@@ -131,58 +171,146 @@ bool residual_triangle_inside(const Mesh& mesh, size_t f, uint32_t S, const Imag
   // (fetch_inside_x4). Each point's residual and its sums are the same operations in the same
   // order as before, so the same values (spot at auto levels, 1 thread, the whole area call:
   // 448.8 M -> 387.2 M instructions with the tables' growth below, bench/kernels.py --policy auto).
-  std::fill(num, num + 4 * slot_count(3, S), 0.0f);
-  std::fill(den, den + slot_count(3, S), 0.0f);
-  const size_t Q4 = (Q + 3) / 4 * 4;
-  thread_local std::vector<f4> table;  // per point: phi0, phi1, phi2, w0, w1, w2
-  thread_local std::vector<float> ps, pt;
-  if (table.size() < 6 * Q) table.resize(6 * Q);  // grown only: a resize up zero-fills
-  if (ps.size() < Q4) ps.resize(Q4), pt.resize(Q4);
-  float d[3] = {0, 0, 0};
-  for (size_t q = 0; q < Q; ++q) {
-    const QuadPoint& p = rule[q];
-    const float phi0 = 1 - p.s - p.t, phi1 = p.s, phi2 = p.t;
-    const float wf = float(cell_area * p.w);
-    const float w0 = wf * phi0, w1 = wf * phi1, w2 = wf * phi2;
-    const float v[6] = {phi0, phi1, phi2, w0, w1, w2};
-    for (int k = 0; k < 6; ++k) table[6 * q + k] = f4{v[k], v[k], v[k], v[k]};
-    d[0] += w0, d[1] += w1, d[2] += w2;
-    ps[q] = p.s, pt[q] = p.t;
-  }
-  for (size_t q = Q; q < Q4; ++q) ps[q] = rule[0].s, pt[q] = rule[0].t;  // taps not used: a point of the cell
-  for (uint32_t j = 0; j < S; ++j) {
-    const uint64_t row = slot_index(3, S, 0, j), next = slot_index(3, S, 0, j + 1);
-    for (uint32_t i = 0; i + j < S; ++i) {
-      for (int inverted = 0; inverted < 2; ++inverted) {
-        if (inverted && i + j + 2 > S) continue;
-        uint64_t sl[3];
-        if (!inverted) sl[0] = row + i, sl[1] = row + i + 1, sl[2] = next + i;
-        else sl[0] = next + i + 1, sl[1] = next + i, sl[2] = row + i + 1;
-        const float ci = inverted ? float(i + 1) : float(i), cj = inverted ? float(j + 1) : float(j);
-        const float sign = inverted ? -invS : invS;
-        const glm::vec2 o = t0 + (ci * invS) * t1 + (cj * invS) * t2;
-        const glm::vec2 a = sign * t1, b = sign * t2;
-        const f4 B0 = load4(base + 4 * sl[0]), B1 = load4(base + 4 * sl[1]), B2 = load4(base + 4 * sl[2]);
-        f4 acc0 = {0, 0, 0, 0}, acc1 = acc0, acc2 = acc0;
-        for (size_t q0 = 0; q0 < Q; q0 += 4) {
-          const f4 S4 = load4(ps.data() + q0), T4 = load4(pt.data() + q0);
-          f4 tap[4];
-          fetch_inside_x4(texels, width, origin, (o.x + S4 * a.x) + T4 * b.x, (o.y + S4 * a.y) + T4 * b.y, tap);
-          const size_t n = std::min<size_t>(4, Q - q0);
-          for (size_t k = 0; k < n; ++k) {
-            const f4* e = table.data() + 6 * (q0 + k);
-            const f4 v = ((tap[k] - e[0] * B0) - e[1] * B1) - e[2] * B2;
-            acc0 += e[3] * v, acc1 += e[4] * v, acc2 += e[5] * v;
+  // Kept out of line: inlined here, it changed GCC's inlining of the centroid loop above
+  // (+33 M instructions on spot at density).
+  auto multi = [&]() __attribute__((noinline)) {
+    std::fill(num, num + 4 * slot_count(3, S), 0.0f);
+    const bool small = small_texels(image);
+    const int32_t width4 = int32_t(4 * width), origin4 = int32_t(4 * origin);
+    std::fill(den, den + slot_count(3, S), 0.0f);
+    const size_t Q4 = (Q + 3) / 4 * 4;
+    // What depends on the rule alone (hat values, positions) is kept per thread and rule (cell_rule
+    // keeps its rules for the thread's life, so their addresses name them). A rule of equal weights (cell_rule's centroid rules)
+    // gives every point the weight wf = float(cell_area * w), so w_k = wf * phi_k is one multiply in
+    // the point loop and the sums d one vector add a point, instead of a table of six broadcasts
+    // per point rebuilt for every face (on spot at auto levels that rebuild was ~77 M of the area
+    // call's 344 M instructions). Same products and sums in the same order, so the same values.
+    struct RuleCache {
+      const QuadPoint* key = nullptr;
+      size_t size = 0;
+      bool uniform = false;
+      std::vector<f4> phi;  // per point: phi0, phi1, phi2 (broadcast), {phi0, phi1, phi2, 0}
+      std::vector<float> ps, pt;
+    };
+    thread_local std::vector<std::unique_ptr<RuleCache>> caches;  // one per rule (a few subdivisions)
+    RuleCache* found = nullptr;
+    for (auto& c : caches)
+      if (c->key == rule.data() && c->size == Q) found = c.get();
+    if (!found) caches.push_back(std::make_unique<RuleCache>()), found = caches.back().get();
+    RuleCache& cache = *found;
+    if (cache.key != rule.data() || cache.size != Q) {
+      cache.key = rule.data(), cache.size = Q, cache.uniform = true;
+      cache.phi.resize(4 * Q), cache.ps.resize(Q4), cache.pt.resize(Q4);
+      for (size_t q = 0; q < Q; ++q) {
+        const QuadPoint& p = rule[q];
+        const float phi0 = 1 - p.s - p.t, phi1 = p.s, phi2 = p.t;
+        cache.phi[4 * q] = f4{phi0, phi0, phi0, phi0}, cache.phi[4 * q + 1] = f4{phi1, phi1, phi1, phi1};
+        cache.phi[4 * q + 2] = f4{phi2, phi2, phi2, phi2}, cache.phi[4 * q + 3] = f4{phi0, phi1, phi2, 0};
+        cache.ps[q] = p.s, cache.pt[q] = p.t;
+        cache.uniform = cache.uniform && p.w == rule[0].w;
+      }
+      for (size_t q = Q; q < Q4; ++q) cache.ps[q] = rule[0].s, cache.pt[q] = rule[0].t;  // taps not used: a point of the cell
+    }
+    const float* ps = cache.ps.data();
+    const float* pt = cache.pt.data();
+    float d[3] = {0, 0, 0};
+    // The cell walk; weight(e, q, k) is point q's w_k (e: its hat values in the cache).
+    auto walk = [&](const auto& weight) {
+      for (uint32_t j = 0; j < S; ++j) {
+        const uint64_t row = slot_index(3, S, 0, j), next = slot_index(3, S, 0, j + 1);
+        for (uint32_t i = 0; i + j < S; ++i) {
+          for (int inverted = 0; inverted < 2; ++inverted) {
+            if (inverted && i + j + 2 > S) continue;
+            uint64_t sl[3];
+            if (!inverted) sl[0] = row + i, sl[1] = row + i + 1, sl[2] = next + i;
+            else sl[0] = next + i + 1, sl[1] = next + i, sl[2] = row + i + 1;
+            const float ci = inverted ? float(i + 1) : float(i), cj = inverted ? float(j + 1) : float(j);
+            const float sign = inverted ? -invS : invS;
+            const glm::vec2 o = t0 + (ci * invS) * t1 + (cj * invS) * t2;
+            const glm::vec2 a = sign * t1, b = sign * t2;
+            const f4 B0 = load4(base + 4 * sl[0]), B1 = load4(base + 4 * sl[1]), B2 = load4(base + 4 * sl[2]);
+            f4 acc0 = {0, 0, 0, 0}, acc1 = acc0, acc2 = acc0;
+            for (size_t q0 = 0; q0 < Q; q0 += 4) {
+              const f4 S4 = load4(ps + q0), T4 = load4(pt + q0);
+              f4 tap[4];
+              const f4 X = (o.x + S4 * a.x) + T4 * b.x, Y = (o.y + S4 * a.y) + T4 * b.y;
+              if (small) fetch_inside_x4_small(texels, width4, origin4, X, Y, tap);
+              else fetch_inside_x4(texels, width, origin, X, Y, tap);
+              const size_t n = std::min<size_t>(4, Q - q0);
+              for (size_t k = 0; k < n; ++k) {
+                const size_t q = q0 + k;
+                const f4* e = cache.phi.data() + 4 * q;
+                const f4 v = ((tap[k] - e[0] * B0) - e[1] * B1) - e[2] * B2;
+                acc0 += weight(e, q, 0) * v, acc1 += weight(e, q, 1) * v, acc2 += weight(e, q, 2) * v;
+              }
+            }
+            store4(num + 4 * sl[0], load4(num + 4 * sl[0]) + acc0);
+            store4(num + 4 * sl[1], load4(num + 4 * sl[1]) + acc1);
+            store4(num + 4 * sl[2], load4(num + 4 * sl[2]) + acc2);
+            den[sl[0]] += d[0], den[sl[1]] += d[1], den[sl[2]] += d[2];
           }
         }
-        store4(num + 4 * sl[0], load4(num + 4 * sl[0]) + acc0);
-        store4(num + 4 * sl[1], load4(num + 4 * sl[1]) + acc1);
-        store4(num + 4 * sl[2], load4(num + 4 * sl[2]) + acc2);
-        den[sl[0]] += d[0], den[sl[1]] += d[1], den[sl[2]] += d[2];
       }
+    };
+    if (cache.uniform) {
+      const float wf = float(cell_area * rule[0].w);
+      f4 D = {0, 0, 0, 0};
+      for (size_t q = 0; q < Q; ++q) D += wf * cache.phi[4 * q + 3];  // lane k: d[k] += wf * phi_k
+      d[0] = D[0], d[1] = D[1], d[2] = D[2];
+      walk([wf](const f4* e, size_t, int k) { return wf * e[k]; });
+    } else {
+      thread_local std::vector<f4> table;  // per point: w0, w1, w2 (broadcast)
+      if (table.size() < 3 * Q) table.resize(3 * Q);  // grown only: a resize up zero-fills
+      for (size_t q = 0; q < Q; ++q) {
+        const QuadPoint& p = rule[q];
+        const float phi0 = 1 - p.s - p.t, phi1 = p.s, phi2 = p.t;
+        const float wf = float(cell_area * p.w);
+        const float w0 = wf * phi0, w1 = wf * phi1, w2 = wf * phi2;
+        table[3 * q] = f4{w0, w0, w0, w0}, table[3 * q + 1] = f4{w1, w1, w1, w1}, table[3 * q + 2] = f4{w2, w2, w2, w2};
+        d[0] += w0, d[1] += w1, d[2] += w2;
+      }
+      const f4* w = table.data();
+      walk([w](const f4*, size_t q, int k) { return w[3 * q + k]; });
     }
-  }
+  };
+  multi();
   return true;
+}
+
+// The slot index of each of a face's boundary slots k * S + pos (edge_point, then slot_index),
+// for `size` corners at S segments: built once per thread and level, so the area pass's two walks
+// over the boundary slots (their values in, their sums out) index a table instead of redoing the
+// lattice arithmetic per slot (~30 instructions a slot on spot).
+const uint32_t* boundary_slot_table(uint32_t size, uint32_t S) {
+  thread_local std::vector<uint32_t> tables[2][32];
+  std::vector<uint32_t>& t = tables[size == 3 ? 0 : 1][__builtin_ctz(S)];
+  if (t.empty()) {
+    t.resize(size_t(size) * S);
+    for (uint32_t k = 0; k < size; ++k)
+      for (uint32_t pos = 0; pos < S; ++pos) {
+        uint32_t i, j;
+        edge_point(size, S, k, pos, &i, &j);
+        t[size_t(k) * S + pos] = uint32_t(slot_index(size, S, i, j));
+      }
+  }
+  return t.data();
+}
+
+// a > b ? a : b and a < b ? a : b per lane (NaN in a gives b), as one instruction each where
+// there is one (the vector select of the generic form is three on SSE2).
+inline f4 max_or_b(f4 a, f4 b) {
+#if defined(__SSE__)
+  return (f4)_mm_max_ps((__m128)a, (__m128)b);
+#else
+  return a > b ? a : b;
+#endif
+}
+inline f4 min_or_b(f4 a, f4 b) {
+#if defined(__SSE__)
+  return (f4)_mm_min_ps((__m128)a, (__m128)b);
+#else
+  return a < b ? a : b;
+#endif
 }
 
 }  // namespace
@@ -272,9 +400,12 @@ std::vector<float> sample_area(SampleContext& ctx, std::vector<float>* residual,
   const bool clamp = ctx.clamp && !fit;
   const f4 L = load4(ctx.clamp_lo), H = load4(ctx.clamp_hi);
   typedef int i4 __attribute__((vector_size(16)));
-  auto put = [&](float* dst, f4 v, i4& changed) {
+  // With lo < hi in every channel, v > lo ? (v < hi ? v : hi) : lo is min(max(v, lo), hi) as
+  // max_or_b and min_or_b give them, bit for bit (NaN included): 2 instructions a sample, not 6.
+  const bool ordered = L[0] < H[0] && L[1] < H[1] && L[2] < H[2] && L[3] < H[3];
+  auto put = [&](float* dst, f4 v, i4& changed, auto fast) {
     if (clamp) {
-      const f4 w = v > L ? (v < H ? v : H) : L;
+      const f4 w = fast ? min_or_b(max_or_b(v, L), H) : v > L ? (v < H ? v : H) : L;
       changed -= w != v;
       v = w;
     }
@@ -299,10 +430,9 @@ std::vector<float> sample_area(SampleContext& ctx, std::vector<float>* residual,
       // The face's slot values: the interior point taps straight into their slots, the
       // boundary ones as slot_value gives them.
       point_taps(mesh, colors, ctx.images, f, bs, nullptr, true);
+      const uint32_t* bslot = boundary_slot_table(size, S);
       boundary_values(mesh, colors, f, c, [&](uint32_t k, uint32_t pos, const float* v) {
-        uint32_t i, j;
-        edge_point(size, S, k, pos, &i, &j);
-        store4(bs + 4 * slot_index(size, S, i, j), load4(v));
+        store4(bs + 4 * bslot[k * S + pos], load4(v));
       });
       integrate_face(mesh, f, S, ctx.images[mesh.face_image[f]], ctx.options, bs, ns, ds, ctx.weight_scale);
       float* bn = bnum.get() + 4 * first[f];
@@ -323,20 +453,21 @@ std::vector<float> sample_area(SampleContext& ctx, std::vector<float>* residual,
           }
           continue;
         }
-        for (uint32_t i = 0; i + 1 < row; ++i, dst += 4) {
-          const float d = d0[i];
-          const f4 p = load4(p0 + 4 * i);
-          put(dst, d > 0 ? p + load4(n0 + 4 * i) / d : p, changed);
-        }
+        auto write = [&](auto fast) {
+          for (uint32_t i = 0; i + 1 < row; ++i, dst += 4) {
+            const float d = d0[i];
+            const f4 p = load4(p0 + 4 * i);
+            put(dst, d > 0 ? p + load4(n0 + 4 * i) / d : p, changed, fast);
+          }
+        };
+        if (ordered) write(std::true_type{});
+        else write(std::false_type{});
       }
-      for (uint32_t k = 0; k < size; ++k)
-        for (uint32_t pos = 0; pos < S; ++pos) {
-          uint32_t i, j;
-          edge_point(size, S, k, pos, &i, &j);
-          const uint64_t slot = slot_index(size, S, i, j), b = uint64_t(k) * S + pos;
-          store4(bn + 4 * b, load4(ns + 4 * slot));
-          bd[b] = ds[slot];
-        }
+      for (uint32_t b = 0; b < size * S; ++b) {
+        const uint32_t slot = bslot[b];
+        store4(bn + 4 * b, load4(ns + 4 * slot));
+        bd[b] = ds[slot];
+      }
     }
     counts[begin / grain] = total(changed);
     // Kept for the next chunk up to a face at r = 9 (131 k slots, ~4.7 MB over the three).
@@ -354,7 +485,7 @@ std::vector<float> sample_area(SampleContext& ctx, std::vector<float>* residual,
     for (uint64_t s = 0; s < NB; ++s) {
       f4 v = load4(c + 4 * s);
       if (rm[s] > 0) v += load4(rn + 4 * s) / rm[s];
-      put(c + 4 * s, v, changed);
+      put(c + 4 * s, v, changed, std::false_type{});
     }
     counts.back() = total(changed);
     ctx.clamped = 0;
