@@ -232,7 +232,11 @@ def write_outputs(rows, out: Path):
                                                           "rss_peak_mib", "rmse", "psnr", "seam_u8", "pack_seconds")) + " |")
     (out / "results.md").write_text("\n".join(md) + "\n")
 
-    import matplotlib
+    try:
+        import matplotlib
+    except ImportError:  # the tables above are the results; the plot is optional
+        print("bench: matplotlib absent (apt-get install python3-matplotlib): no error_vs_seconds.png")
+        return
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     models = list(dict.fromkeys(r["model"] for r in rows))
