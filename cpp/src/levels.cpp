@@ -57,6 +57,10 @@ constexpr double kJudgedTexels = 32;
 // Points per side of the grid a small face is judged on (kJudgedGrid^2 points, area-uniform).
 constexpr int kJudgedGrid = 6;
 
+// Covered texels from which a face's estimate is long enough (about a millisecond) to be
+// followed by a progress report (choose_levels_with_progress).
+constexpr double kPollTexels = 4096;
+
 // Texels per lattice cell the estimate reads at most on coarse levels (face_curve).
 constexpr size_t kTexelsPerCell = 16;
 
@@ -1095,6 +1099,11 @@ void choose_levels_with_progress(const Mesh& mesh, const Image* images, size_t i
     for (size_t f = begin; f < end && !progress.cancelled(); ++f) {
       const Image& image = images[mesh.face_image[f]];
       curves.head[f] = face_curve(mesh, f, images, density_level(mesh, f, image, o), represented, judged_plans, scratch, values);
+      // parallel_for reports once per chunk, and a chunk of faces of many texels takes seconds
+      // (tests/python/test_robustness.py's Ctrl-C case: 2.6 s for its first 64 faces, 5.5-6.6 s
+      // under load): after such a face the callback gets its chance (a cancel, Python's Ctrl-C)
+      // mid-chunk. report() throttles itself; the fraction is the chunk's start.
+      if (curves.head[f].texels >= kPollTexels) progress.report(begin, F);
     }
   }, &progress);
   progress.check();
