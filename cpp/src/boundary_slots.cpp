@@ -26,7 +26,7 @@ namespace {
 // The stored sample(s) behind boundary slot (k, pos) of face f (sample_ref on its lattice point).
 inline SampleRef boundary_ref(const Mesh& mesh, const MeshColors& colors, size_t f, uint32_t S, uint32_t k, uint32_t pos) {
   uint32_t i, j;
-  edge_point(mesh.face_size(f), S, k, pos, &i, &j);
+  edge_lattice(mesh.face_size(f), S, k, pos, &i, &j);
   return sample_ref(mesh, colors, f, i, j);
 }
 

@@ -21,17 +21,6 @@ bool boundary_position(uint32_t size, uint32_t S, uint32_t i, uint32_t j, uint32
   return false;
 }
 
-// Lattice coordinates of position `pos` along face edge k.
-static void edge_lattice(uint32_t size, uint32_t S, uint32_t k, uint32_t pos, uint32_t* i, uint32_t* j) {
-  if (size == 3) {
-    const uint32_t c[3][2] = {{pos, 0}, {S - pos, pos}, {0, S - pos}};
-    *i = c[k][0], *j = c[k][1];
-  } else {
-    const uint32_t c[4][2] = {{pos, 0}, {S, pos}, {S - pos, S}, {0, S - pos}};
-    *i = c[k][0], *j = c[k][1];
-  }
-}
-
 SampleRef sample_ref(const Mesh& mesh, const MeshColors& colors, size_t f, uint32_t i, uint32_t j) {
   const uint32_t size = mesh.face_size(f);
   const uint32_t S = level_segments(colors.face_r[f]);

@@ -48,6 +48,17 @@ inline uint64_t interior_index(uint32_t size, uint32_t S, uint32_t i, uint32_t j
 bool boundary_position(uint32_t size, uint32_t S, uint32_t i, uint32_t j, uint32_t* edge_k,
                        uint32_t* pos);
 
+// Lattice coordinates (i, j) of position `pos` along face edge k: boundary_position's inverse.
+inline void edge_lattice(uint32_t size, uint32_t S, uint32_t k, uint32_t pos, uint32_t* i, uint32_t* j) {
+  if (size == 3) {
+    const uint32_t c[3][2] = {{pos, 0}, {S - pos, pos}, {0, S - pos}};
+    *i = c[k][0], *j = c[k][1];
+  } else {
+    const uint32_t c[4][2] = {{pos, 0}, {S, pos}, {S - pos, S}, {0, S - pos}};
+    *i = c[k][0], *j = c[k][1];
+  }
+}
+
 // The stored sample(s) behind slot (i, j) of face f.
 SampleRef sample_ref(const Mesh& mesh, const MeshColors& colors, size_t f, uint32_t i, uint32_t j);
 

@@ -152,17 +152,6 @@ int cell_weights(uint32_t size, uint32_t S, double x, double y, uint32_t ci[4], 
   return 4;
 }
 
-// Lattice coordinates of position `pos` along face edge k (boundary_position's inverse).
-void edge_lattice_ij(uint32_t size, uint32_t S, uint32_t k, uint32_t pos, uint32_t* i, uint32_t* j) {
-  if (size == 3) {
-    const uint32_t c[3][2] = {{pos, 0}, {S - pos, pos}, {0, S - pos}};
-    *i = c[k][0], *j = c[k][1];
-  } else {
-    const uint32_t c[4][2] = {{pos, 0}, {S, pos}, {S - pos, S}, {0, S - pos}};
-    *i = c[k][0], *j = c[k][1];
-  }
-}
-
 // Face coordinates of the point at fraction t from corner k to corner k + 1 (edge_lattice_ij at S = 1).
 void edge_face_point(uint32_t size, uint32_t k, float t, float* x, float* y) {
   if (size == 3) {
@@ -249,7 +238,7 @@ void build_plan(uint32_t size, int r, const float* pos, size_t n, size_t step, L
     along.resize(S + 1);
     for (uint32_t p = 0; p <= S; ++p) {
       uint32_t i, j;
-      edge_lattice_ij(size, S, k, p, &i, &j);
+      edge_lattice(size, S, k, p, &i, &j);
       along[p] = uint32_t(slot_index(size, S, i, j));
     }
     for (int d = 0; d < kEdgeLevels; ++d) plan.moved[k][d].clear(), plan.moves[k][d].clear();
@@ -305,7 +294,7 @@ void build_plan(uint32_t size, int r, const float* pos, size_t n, size_t step, L
     for (uint32_t p = 0; p <= S; ++p)
       if (const uint32_t s = plan.edge_slots[k][p]; stamp[s] != generation) {
         uint32_t i, j;
-        edge_lattice_ij(size, S, k, p, &i, &j);
+        edge_lattice(size, S, k, p, &i, &j);
         stamp[s] = generation, plan.slots.push_back({s, i, j});
       }
 }

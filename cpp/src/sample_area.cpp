@@ -289,7 +289,7 @@ const uint32_t* boundary_slot_table(uint32_t size, uint32_t S) {
     for (uint32_t k = 0; k < size; ++k)
       for (uint32_t pos = 0; pos < S; ++pos) {
         uint32_t i, j;
-        edge_point(size, S, k, pos, &i, &j);
+        edge_lattice(size, S, k, pos, &i, &j);
         t[size_t(k) * S + pos] = uint32_t(slot_index(size, S, i, j));
       }
   }

@@ -236,7 +236,7 @@ MC_HOT void face_product(SampleContext& ctx, size_t f, const float* p, float* Ap
   }
   boundary_values(mesh, colors, f, p, [&](uint32_t k, uint32_t pos, const float* v) {
     uint32_t i, j;
-    edge_point(size, S, k, pos, &i, &j);
+    edge_lattice(size, S, k, pos, &i, &j);
     std::copy(v, v + 4, in.data() + 4 * slot_index(size, S, i, j));
   });
   const float* __restrict I = in.data();
@@ -329,7 +329,7 @@ MC_HOT void face_product(SampleContext& ctx, size_t f, const float* p, float* Ap
   for (uint32_t k = 0; k < size; ++k)
     for (uint32_t pos = 0; pos < S; ++pos) {
       uint32_t i, j;
-      edge_point(size, S, k, pos, &i, &j);
+      edge_lattice(size, S, k, pos, &i, &j);
       const float* o = O + 4 * slot_index(size, S, i, j);
       std::copy(o, o + 4, bo + 4 * (uint64_t(k) * S + pos));
     }

@@ -56,16 +56,6 @@ inline int64_t boundary_slot(uint32_t size, uint32_t S, uint32_t i, uint32_t j) 
   if (i == 0) return 3 * int64_t(S) + (S - j);
   return -1;
 }
-// Lattice coordinates of position pos along face edge k.
-inline void edge_point(uint32_t size, uint32_t S, uint32_t k, uint32_t pos, uint32_t* i, uint32_t* j) {
-  if (size == 3) {
-    const uint32_t c[3][2] = {{pos, 0}, {S - pos, pos}, {0, S - pos}};
-    *i = c[k][0], *j = c[k][1];
-  } else {
-    const uint32_t c[4][2] = {{pos, 0}, {S, pos}, {S - pos, S}, {0, S - pos}};
-    *i = c[k][0], *j = c[k][1];
-  }
-}
 // Calls visit(k, pos, value4) for every boundary slot of face f (edge k, pos in [0, S)) with the
 // value slot_value gives it from `samples` (4 floats per stored sample), the same arithmetic,
 // but with the edge's lookups done once per edge instead of per slot.

@@ -216,13 +216,7 @@ void write_level(const Mesh& mesh, const MeshColors& colors, MeshColorTexture& t
         auto edge_sample = [&](uint32_t t) -> uint64_t { return t == 0 ? a : t == Se ? b : edge0 + (t - 1); };
         for (uint32_t pos = 0; pos < S; ++pos) {
           uint32_t i, j;
-          if (size == 3) {
-            const uint32_t c[3][2] = {{pos, 0}, {S - pos, pos}, {0, S - pos}};
-            i = c[k][0], j = c[k][1];
-          } else {
-            const uint32_t c[4][2] = {{pos, 0}, {S, pos}, {S - pos, S}, {0, S - pos}};
-            i = c[k][0], j = c[k][1];
-          }
+          edge_lattice(size, S, k, pos, &i, &j);
           if (skip(i, j)) continue;
           float* out = texel(i, j);
           for (int c = 0; c < 4; ++c) out[c] = 0;
@@ -277,14 +271,8 @@ void write_level(const Mesh& mesh, const MeshColors& colors, MeshColorTexture& t
         if (Se >= S) continue;
         const uint32_t ratio = S / Se;
         auto edge_texel = [&](uint32_t pos, int64_t* x, int64_t* y) {
-          int64_t i, j;
-          if (size == 3) {
-            const int64_t c[3][2] = {{pos, 0}, {S - pos, pos}, {0, S - pos}};
-            i = c[k][0], j = c[k][1];
-          } else {
-            const int64_t c[4][2] = {{pos, 0}, {S, pos}, {S - pos, S}, {0, S - pos}};
-            i = c[k][0], j = c[k][1];
-          }
+          uint32_t i, j;
+          edge_lattice(size, S, k, pos, &i, &j);
           lattice_texel(mesh, t, f, level, i, j, x, y);
         };
         for (uint32_t pos = 1; pos < S; ++pos) {
