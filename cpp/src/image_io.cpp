@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "exr_header_check.h"
 #include "meshcolors/meshcolors.h"
 
 namespace meshcolors {
@@ -27,6 +28,7 @@ Image read_image(const std::string& path, const ColorSpace* space_override, Wrap
   // Straight (unassociated) alpha, so sRGB decoding happens before premultiplying.
   OIIO::ImageSpec config;
   config.attribute("oiio:UnassociatedAlpha", 1);
+  check_exr_header(path);
   auto in = OIIO::ImageInput::open(path, &config);
   if (!in) {
     std::string why = OIIO::geterror();

@@ -23,6 +23,7 @@
 #include <memory>
 #include <string>
 
+#include "exr_header_check.h"
 #include "parallel.h"
 #include "png_encode.h"
 #include "srgb.h"
@@ -366,6 +367,7 @@ void write_texture_tiff(const std::string& path, const MeshColorTexture& t) {
 std::vector<TextureImage> read_texture(const std::string& path, int* real_levels, size_t max_bytes) {
   OIIO::ImageSpec config;
   config.attribute("oiio:UnassociatedAlpha", 1);  // 8-bit files: raw straight alpha, decoded below
+  check_exr_header(path);
   auto in = OIIO::ImageInput::open(path, &config);
   if (!in) {
     const std::string why = OIIO::geterror();

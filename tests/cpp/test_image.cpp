@@ -3,9 +3,12 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
+#include <string>
 #include <vector>
 
 #include "meshcolors/meshcolors.h"
+#include "meshcolors/texture.h"
 
 using namespace meshcolors;
 
@@ -103,4 +106,36 @@ TEST(Image, SamplerUsesTheImageFiltering) {
   sample_bilinear(im, 0.3, 0.6, want);
   EXPECT_NEAR(out[0], want[0], 1e-5);
   EXPECT_NEAR(out[0], 0.25f + 0.01f * 1, 1e-5);  // column 1 of 4, row 1 (v = 0.6 from the bottom)
+}
+
+// fuzz_image's out-of-memory input, rebuilt: an OpenEXR header whose first attribute declares
+// 1,845,493,779 bytes in a 64-byte file. OpenEXR 3.1 allocated that much inside
+// ImageInput::open (1.9 GB, 1.5 s); the header check refuses it first with a clear IOError.
+TEST(ImageRead, ExrHeaderDeclaringMoreThanTheFileIsRefused) {
+  std::string bytes = {'\x76', '\x2f', '\x31', '\x01', '\x02', '\x00', '\x00', '\x00'};
+  bytes += std::string("capDate") + '\0' + "string" + '\0';
+  const uint32_t size = 1845493779u;
+  for (int k = 0; k < 4; ++k) bytes.push_back(char((size >> (8 * k)) & 0xff));
+  bytes += "compression";
+  const std::string path = testing::TempDir() + "damaged_header.exr";
+  {
+    std::FILE* f = std::fopen(path.c_str(), "wb");
+    ASSERT_NE(f, nullptr);
+    std::fwrite(bytes.data(), 1, bytes.size(), f);
+    std::fclose(f);
+  }
+  for (int texture = 0; texture < 2; ++texture) {
+    try {
+      if (texture) {
+        int real_levels = 0;
+        meshcolors::read_texture(path, &real_levels, size_t(1) << 30);
+      } else {
+        meshcolors::read_image(path, nullptr, meshcolors::Wrap::Repeat, size_t(1) << 30);
+      }
+      FAIL() << "no error";
+    } catch (const meshcolors::IOError& e) {
+      EXPECT_NE(std::string(e.what()).find("damaged OpenEXR header: attribute 'capDate'"), std::string::npos) << e.what();
+    }
+  }
+  std::remove(path.c_str());
 }
