@@ -59,8 +59,6 @@ bool residual_triangle_inside(const Mesh& mesh, size_t f, uint32_t S, const Imag
   const glm::vec2 lo = glm::min(glm::min(c[0], c[1]), c[2]), hi = glm::max(glm::max(c[0], c[1]), c[2]);
   if (!face_inside(image, frame, lo.x, lo.y, hi.x, hi.y)) return false;
   const int64_t origin = frame.y0 * image.width + frame.x0;
-  const float* texels = image.texels;
-  const int64_t width = image.width;
   const glm::vec2 t0 = c[0], t1 = c[1] - c[0], t2 = c[2] - c[0];
   const float invS = 1.0f / float(S);
   const double cell_area =
@@ -93,12 +91,7 @@ bool residual_triangle_inside(const Mesh& mesh, size_t f, uint32_t S, const Imag
     // the indices in lanes this now beats the scalar taps), then consumed cell by cell as before:
     // with d1..d3, the branch-free full groups and row 0 apart, the area call on spot at density,
     // 1 thread, went 868.3 M -> 682.0 M instructions (bench/kernels.py; with the point changes).
-    const bool small = small_texels(image);
-    const int32_t width4 = int32_t(4 * width), origin4 = int32_t(4 * origin);
-    auto x4 = [&](f4 X, f4 Y, f4 v[4]) {
-      if (small) fetch_inside_x4_small(texels, width4, origin4, X, Y, v);
-      else fetch_inside_x4(texels, width, origin, X, Y, v);
-    };
+    const InsideTaps4 x4(image, origin);
     const f4 lane = {0, 1, 2, 3};
     // Row j of cells; row 0 (its B slots written, not added to) as its own instance, so the
     // per-cell stores carry no branch on it.
@@ -175,8 +168,7 @@ bool residual_triangle_inside(const Mesh& mesh, size_t f, uint32_t S, const Imag
   // (+33 M instructions on spot at density).
   auto multi = [&]() __attribute__((noinline)) {
     std::fill(num, num + 4 * slot_count(3, S), 0.0f);
-    const bool small = small_texels(image);
-    const int32_t width4 = int32_t(4 * width), origin4 = int32_t(4 * origin);
+    const InsideTaps4 x4(image, origin);
     std::fill(den, den + slot_count(3, S), 0.0f);
     const size_t Q4 = (Q + 3) / 4 * 4;
     // What depends on the rule alone (hat values, positions) is kept per thread and rule (cell_rule
@@ -234,8 +226,7 @@ bool residual_triangle_inside(const Mesh& mesh, size_t f, uint32_t S, const Imag
               const f4 S4 = load4(ps + q0), T4 = load4(pt + q0);
               f4 tap[4];
               const f4 X = (o.x + S4 * a.x) + T4 * b.x, Y = (o.y + S4 * a.y) + T4 * b.y;
-              if (small) fetch_inside_x4_small(texels, width4, origin4, X, Y, tap);
-              else fetch_inside_x4(texels, width, origin, X, Y, tap);
+              x4(X, Y, tap);
               const size_t n = std::min<size_t>(4, Q - q0);
               for (size_t k = 0; k < n; ++k) {
                 const size_t q = q0 + k;

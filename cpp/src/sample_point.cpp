@@ -72,14 +72,7 @@ void point_taps(const Mesh& mesh, const MeshColors& colors, const Image* images,
       // interior rows' start + (i / S) e1, the boundary's face_point. The point call on spot at
       // density, 1 thread: 241.7 M -> 197.7 M instructions with the interior rows in fours,
       // -> ~150 M with the boundary too and the indices in lanes (bench/kernels.py).
-      const float* texels = image.texels;
-      const int64_t width = image.width;
-      const bool small = small_texels(image);
-      const int32_t width4 = int32_t(4 * width), origin4 = int32_t(4 * origin);
-      auto x4 = [&](f4 X, f4 Y, f4 v[4]) {
-        if (small) fetch_inside_x4_small(texels, width4, origin4, X, Y, v);
-        else fetch_inside_x4(texels, width, origin, X, Y, v);
-      };
+      const InsideTaps4 x4(image, origin);
       const glm::vec2 e1 = c[1] - c[0], e2 = c[2] - c[0];
       const f4 lane = {0, 1, 2, 3};
       if (bnd) {

@@ -193,4 +193,21 @@ inline void fetch_inside_x4_small(const float* texels, int32_t width4, int32_t o
   }
 }
 
+// Four inside taps in one face's window (texels at `origin` of image `im`, which face_inside
+// accepted): fetch_inside_x4_small where small_texels allows it, else fetch_inside_x4. The
+// choice is made once per face; the same taps and values as calling the chosen one directly.
+struct InsideTaps4 {
+  const float* texels;
+  int64_t width, origin;
+  int32_t width4, origin4;
+  bool small;
+  InsideTaps4(const Image& im, int64_t origin_)
+      : texels(im.texels), width(im.width), origin(origin_), width4(int32_t(4 * im.width)),
+        origin4(int32_t(4 * origin_)), small(small_texels(im)) {}
+  __attribute__((always_inline)) void operator()(f4 X, f4 Y, f4 out[4]) const {
+    if (small) fetch_inside_x4_small(texels, width4, origin4, X, Y, out);
+    else fetch_inside_x4(texels, width, origin, X, Y, out);
+  }
+};
+
 }  // namespace meshcolors
