@@ -16,7 +16,12 @@ gathers, clamp), not the level choice. Callgrind counts only the instructions in
 meshcolors::sample_with_levels (--toggle-collect), one call, threads=1; valgrind must be on
 PATH (apt-get install -y valgrind), else those columns are skipped.
 
-Goals printed: point <= 15 ns and area <= 40 ns per sample per core.
+--filter-space encoded measures the add-on's path: Blender hands every 8-bit sRGB image over
+with filter_space="encoded" (Cycles filters those in their codes), and the kernels' figures for
+that case are not the linear filter's (issue 13, fifth wave: encoded faces took the general tap).
+
+Goals printed: point <= 15 ns and area <= 40 ns per sample per core (judged on the linear filter,
+mc.Image.read's default).
 """
 from __future__ import annotations
 
@@ -41,7 +46,7 @@ def child(args) -> dict:
     import meshcolors as mc
     d = mc.load_obj(args.obj)
     mesh = mc.Mesh(d["positions"], d["face_sizes"], d["corner_vertices"], d["corner_uvs"])
-    image = mc.Image.read(args.texture)
+    image = mc.Image.read(args.texture, filter_space=args.filter_space)
     levels = mc.sample(mesh, [image], method="point", resolution=args.policy, threads=2).face_r
     out = {}
     for method in args.methods.split(","):
@@ -111,6 +116,8 @@ def main() -> int:
     ap.add_argument("--data", default=str(ROOT / "tests" / "data"))
     ap.add_argument("--policy", default="density")
     ap.add_argument("--methods", default="point,area")
+    ap.add_argument("--filter-space", default="linear", choices=("linear", "encoded"),
+                    help="the image's filter space (encoded: as the add-on reads 8-bit sRGB images)")
     ap.add_argument("--repeat", type=int, default=5, help="best of N wall times")
     ap.add_argument("--no-callgrind", action="store_true")
     ap.add_argument("--json", help="also write the figures here")
@@ -124,7 +131,7 @@ def main() -> int:
         return 0
     data = Path(args.data) / "spot"
     common = ["--obj", str(data / "spot_triangulated.obj"), "--texture", str(data / "spot_texture.png"),
-              "--policy", args.policy]
+              "--policy", args.policy, "--filter-space", args.filter_space]
     methods = args.methods.split(",")
     callgrind = not args.no_callgrind and shutil.which("valgrind") is not None
     if not args.no_callgrind and not callgrind:
@@ -132,7 +139,7 @@ def main() -> int:
     builds = [("current", str(ROOT / "python"))]
     if args.baseline:
         builds.insert(0, ("baseline", args.baseline))
-    print(f"kernels: spot at {args.policy}, 1 thread, best of {args.repeat}; load {os.getloadavg()[0]:.2f} "
+    print(f"kernels: spot at {args.policy}, filter space {args.filter_space}, 1 thread, best of {args.repeat}; load {os.getloadavg()[0]:.2f} "
           f"on {os.cpu_count()} cores")
     results = {name: measure(path, common, methods, callgrind, args.repeat) for name, path in builds}
     print(f"{'build':9s} {'method':6s} {'samples':>9s} {'seconds':>8s} {'ns/sample':>9s} {'instr':>13s} "
@@ -150,7 +157,7 @@ def main() -> int:
             if b.get("instructions") and c.get("instructions"):
                 line += f", {b['instructions'] / c['instructions']:.2f}x fewer instructions"
             print(line)
-    for goal, met, figures in goals(results["current"]):
+    for goal, met, figures in (goals(results["current"]) if args.filter_space == "linear" else ()):
         print(f"goal {goal}: {'met' if met else 'NOT met'} ({figures})")
     if args.json:
         Path(args.json).write_text(json.dumps(results, indent=1))
