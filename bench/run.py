@@ -65,13 +65,14 @@ def model_list(data: Path):
     return out
 
 
-def load_model(spec, workdir: Path):
-    """(positions, face_sizes, corner_vertices, corner_uvs), mc.Image, texture path (a PNG)."""
+def load_model(spec, workdir: Path, filter_space: str = "linear"):
+    """(positions, face_sizes, corner_vertices, corner_uvs), mc.Image, texture path (a PNG).
+    filter_space "encoded": as the add-on hands an 8-bit sRGB image over (Cycles' filtering)."""
     import meshcolors as mc
     if "obj" in spec:
         d = mc.load_obj(spec["obj"])
         arrays = (d["positions"], d["face_sizes"], d["corner_vertices"], d["corner_uvs"])
-        return arrays, mc.Image.read(spec["texture"]), spec["texture"]
+        return arrays, mc.Image.read(spec["texture"], filter_space=filter_space), spec["texture"]
     from meshcolors.demo import painted_texture, sphere
     rings, segments, w, h = spec["generated"]
     arrays = sphere(rings, segments)
@@ -82,7 +83,7 @@ def load_model(spec, workdir: Path):
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
         plt.imsave(str(path), px)
-    return arrays, mc.Image(px, colorspace="srgb", wrap="repeat"), str(path)
+    return arrays, mc.Image(px, colorspace="srgb", wrap="repeat", filter_space=filter_space), str(path)
 
 
 # -- child: one configuration -------------------------------------------------------------------
@@ -90,7 +91,7 @@ def worker(args) -> dict:
     import meshcolors as mc
     spec = json.loads(args.worker)
     workdir = Path(spec["workdir"])
-    arrays, image, _ = load_model(spec["model"], workdir)
+    arrays, image, _ = load_model(spec["model"], workdir, spec.get("filter_space", "linear"))
     mesh = mc.Mesh(*arrays)
     res = spec["policy"]  # SampleOptions.resolution takes it as written
     rss_loaded = rss_mib()
@@ -382,6 +383,12 @@ def goals(rows, kernels_res=None, exact=None, others=()):
     else:
         lines.append("goal 1: spot area at the default policy vs the bake: not evaluated (" +
                      ("no bake" if not bake else "no area/default row") + ")")
+    encoded = get("spot", "area (encoded)", "default")
+    if bake and encoded:  # the same goal on the add-on's path (Blender's 8-bit images: encoded filtering)
+        t = encoded["seconds_2t"] / bake["seconds_2t"]
+        lines.append(f"goal 1 (the add-on's path, filter_space encoded): {mark(t <= 0.1)} "
+                     f"({encoded['seconds_2t']:.3f} s vs bake {bake['seconds_2t']:.3f} s = {t:.2f}x; "
+                     f"{encoded['samples']} samples, RMSE {encoded['rmse']:.3f} against the code-filtered source)")
     if kernels_res:
         sys.path.insert(0, str(ROOT / "bench"))
         import kernels
@@ -464,19 +471,25 @@ def main():
             for policy in policies:
                 if spec["name"] == "sphere-large" and policy.startswith("r") and int(policy[1:]) > args.large_max_r:
                     continue
-                child = {"model": spec, "method": method, "policy": policy, "repeat": args.repeat,
-                         "max_r": args.max_r, "pack": not args.no_pack, "workdir": str(workdir)}
-                r = run_child(child, args.timeout)
-                r.setdefault("model", spec["name"])
-                r.setdefault("method", method)
-                r.setdefault("policy", policy)
-                rows.append(r)
-                if r.get("error"):
-                    print(f"  {spec['name']} {method} {policy}: {r['error']}", flush=True)
-                else:
-                    print(f"  {spec['name']} {method:7s} {policy:8s} {r['samples']:>9d} samples  {r['seconds_2t']:.3f} s "
-                          f"(1 thr {r['seconds_1t']:.3f})  RMSE {r['rmse']:.3f}  peak {r['rss_peak_mib']:.0f} MiB"
-                          + (f"  seam(8-bit) {r['seam_u8']:.3g}" if 'seam_u8' in r else ""), flush=True)
+                # Spot's area at the default policy once more as the add-on runs it (8-bit sRGB
+                # images filtered in their codes, filter_space "encoded"): goal 1's second line.
+                spaces = ["linear"] + (["encoded"] if (spec["name"], method, policy) == ("spot", "area", "default") else [])
+                for space in spaces:
+                    label = method if space == "linear" else f"{method} (encoded)"
+                    child = {"model": spec, "method": method, "policy": policy, "repeat": args.repeat,
+                             "max_r": args.max_r, "pack": not args.no_pack, "workdir": str(workdir),
+                             "filter_space": space}
+                    r = run_child(child, args.timeout)
+                    r.setdefault("model", spec["name"])
+                    r["method"] = label
+                    r.setdefault("policy", policy)
+                    rows.append(r)
+                    if r.get("error"):
+                        print(f"  {spec['name']} {label} {policy}: {r['error']}", flush=True)
+                    else:
+                        print(f"  {spec['name']} {label:7s} {policy:8s} {r['samples']:>9d} samples  {r['seconds_2t']:.3f} s "
+                              f"(1 thr {r['seconds_1t']:.3f})  RMSE {r['rmse']:.3f}  peak {r['rss_peak_mib']:.0f} MiB"
+                              + (f"  seam(8-bit) {r['seam_u8']:.3g}" if 'seam_u8' in r else ""), flush=True)
         write_outputs(rows, out)  # after every model, so a long run leaves results behind
     kernels_res = exact = None
     others = []
