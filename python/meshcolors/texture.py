@@ -164,13 +164,19 @@ def sample_texels(mesh, face_r, options: Optional[TextureOptions] = None) -> np.
     for t0 in reversed(starts):  # last chunk first: the first texel (row-major) of a sample wins
         q = px[t0:t0 + _CHUNK]
         # the sample a texel names by its first two channels (truncated: nonsense for other
-        # texels), kept where its hash channels, then all four, are that sample's code
+        # texels), kept where all four channels are that sample's code. The whole code is
+        # gathered at once (one 16-byte row per texel: ~98% of texels are a sample's copy, so
+        # gathering the hits' first halves again cost more; 4096^2 scan, 23.5M texels: 1.7 ->
+        # 1.3 s CPU for this loop, same texels)
         idx = q[:, 1].astype(it)
         idx <<= 12
         idx += q[:, 0].astype(it)
         np.clip(idx, 0, n - 1, out=idx)
-        hit = np.flatnonzero(e64[idx, 1] == p64[t0:t0 + _CHUNK, 1])
-        hit = hit[e64[idx[hit], 0] == p64[t0 + hit, 0]]
+        code = np.take(e64, idx, axis=0)
+        p = p64[t0:t0 + _CHUNK]
+        same = code[:, 1] == p[:, 1]
+        same &= code[:, 0] == p[:, 0]
+        hit = np.flatnonzero(same)
         out[idx[hit][::-1]] = (t0 + hit)[::-1]
     return out
 

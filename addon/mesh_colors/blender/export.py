@@ -91,16 +91,27 @@ def level0_texels(md, face_r, options, info):
 
 def pixels_at(img, texels):
     """(N, 4) float32 texels of an image at flat indices of its rows from the top (as
-    sample_texels gives them), read through store.image_pixels' flipped view (no flipped copy of
-    the whole image)."""
-    px = store.image_pixels(img)
-    if px.shape[2] != 4:
-        raise ValueError("image %r has %d channels, not RGBA" % (img.name, px.shape[2]))
+    sample_texels gives them), gathered from Blender's buffer (rows from the bottom) by flat
+    index: no flipped copy of the whole image, and one row index per texel instead of a 2D
+    fancy index on the flipped view (4096^2 scan, 22.5M samples: 2.0 -> 0.6 s)."""
+    w, h = img.size[:]
+    if img.channels != 4:
+        raise ValueError("image %r has %d channels, not RGBA" % (img.name, img.channels))
+    buf = np.empty(w * h * 4, np.float32)
+    img.pixels.foreach_get(buf)
+    rows = buf.reshape(-1, 4)
+    if len(texels) and (int(texels.min()) < 0 or int(texels.max()) >= w * h):
+        raise ValueError("image %r does not hold texel %d" % (img.name, int(texels.max())))
+    it = np.int64 if 2 * w * h >= 1 << 31 else texels.dtype
     out = np.empty((len(texels), 4), np.float32)
+    last = (h - 1) * w
     step = store.CHUNK
     for k in range(0, len(texels), step):  # in chunks: small temporaries (page faults were most of it)
-        y, x = np.divmod(texels[k:k + step], px.shape[1])
-        out[k:k + step] = px[y, x]
+        t = texels[k:k + step].astype(it)
+        y = t // w
+        t += last
+        t -= 2 * w * y  # top row y is bottom row h - 1 - y, same column
+        store.take_rows(rows, t, out[k:k + step])
     return out
 
 

@@ -342,13 +342,17 @@ def read_image(img, node=None, use_alpha=False, wrap=None, interpolation=None):
     n = w * h * img.channels
     buf = np.empty(n, np.float32)
     img.pixels.foreach_get(buf)
+    if not img.is_float:
+        # the 8-bit codes back, in place (the same float32 operations as round(clip(a) * 255),
+        # without a full-size temporary per step: 4096^2 RGBA 0.8-1.1 -> 0.4 s CPU)
+        np.clip(buf, 0.0, 1.0, out=buf)
+        buf *= np.float32(255.0)
+        np.rint(buf, out=buf)
     a = buf.reshape(h, w, img.channels)[::-1]
     if not use_alpha and a.shape[2] == 4:
         a = a[:, :, :3]
     cs = _colorspace(img)
-    if not img.is_float:
-        a = np.round(np.clip(a, 0.0, 1.0) * 255.0).astype(np.uint8)
-    a = np.ascontiguousarray(a)
+    a = np.ascontiguousarray(a, dtype=None if img.is_float else np.uint8)
     if wrap is None:
         wrap = WRAP.get(node.extension, "repeat") if node is not None else "repeat"
     if interpolation is None:

@@ -222,7 +222,25 @@ def holds_samples(level0, samples, texels):
     if texels is None or len(texels) != len(samples) or not bool(np.all(texels >= 0)):
         return False
     px = level0.reshape(-1, 4)
-    return all(np.array_equal(px[texels[k:k + CHUNK]], samples[k:k + CHUNK]) for k in range(0, len(samples), CHUNK))
+    if len(texels) and int(texels.max()) >= len(px):
+        return False
+    # gathered and compared into buffers reused per chunk (the same float comparison as
+    # array_equal): 4096^2 scan, 22.5M samples: 1.0-1.5 -> 0.4 s
+    got = np.empty((min(CHUNK, len(samples)), 4), px.dtype)
+    same = np.empty(got.shape, bool)
+    for k in range(0, len(samples), CHUNK):
+        t = texels[k:k + CHUNK]
+        g = take_rows(px, t, got[:len(t)])
+        if not np.equal(g, samples[k:k + len(t)], out=same[:len(t)]).all():
+            return False
+    return True
+
+
+def take_rows(rows, index, out):
+    """rows[index] into out, for an index known to be in range: np.take's mode='clip' writes
+    into out directly (mode='raise' buffers it): 22.5M RGBA rows 0.36 -> 0.19 s CPU, fancy
+    indexing 0.62 s."""
+    return np.take(rows, index, axis=0, out=out, mode="clip")
 
 
 def stored_samples(name, level0, samples, texels, half):

@@ -196,6 +196,12 @@ def map_figures(f):
     return {k: f[k] for k in keys if k in f}
 
 
+def _samples(colors):
+    """(N, 4) float32 samples of a meshcolors.MeshColors: its own read-only view (which keeps
+    it alive), not a copy (4096^2 scan, 22.5M samples: 0.96 s and 360 MB for np.array)."""
+    return np.asarray(colors.colors, np.float32)
+
+
 def convert(mesh_data, images, settings, progress=None, maps=()):
     """meshcolors.convert on the add-on's arrays (the base color), and with `maps` (MapData)
     meshcolors.convert_maps: every map in the base color's layout, levels from the most
@@ -235,7 +241,7 @@ def convert(mesh_data, images, settings, progress=None, maps=()):
             figures["maps"][name] = mf
             if m is not None:
                 extra.append(MapResult(name=name, level0=c.texture.level(0),
-                                       samples=np.array(c.colors.colors, np.float32), data=m.data,
+                                       samples=_samples(c.colors), data=m.data,
                                        normal_map=m.normal_map, figures=mf))
     mct = conv.texture
     figures.update(conv.figures())
@@ -249,7 +255,7 @@ def convert(mesh_data, images, settings, progress=None, maps=()):
                   u_s=np.ascontiguousarray(mct.corner_us), u_d=np.ascontiguousarray(mct.face_ud),
                   face_r=np.asarray(conv.colors.face_r).astype(np.int32),
                   block_r=np.asarray(mct.layout_r).astype(np.int32),
-                  samples=np.array(conv.colors.colors, np.float32), figures=figures, texture=mct, maps=extra)
+                  samples=_samples(conv.colors), figures=figures, texture=mct, maps=extra)
 
 
 def repack(mesh_data, face_r, samples, texture_options):
