@@ -157,6 +157,7 @@ def finish(job, obj):
         job.status, job.message = "failed", "%s: storing the result failed: %s" % (obj.name, exc)
         return None
     figures["store_seconds"] = time.perf_counter() - t
+    figures.update(store.STAGE_SECONDS)  # its breakdown (bench/output_size.py prints every *_seconds)
     figures["warnings"] = job.warnings
     figures["changes"] = list(job.changes)
     job.result = None

@@ -27,6 +27,7 @@ import hashlib
 import json
 import os
 import tempfile
+import time
 
 import bpy
 import numpy as np
@@ -274,21 +275,31 @@ def store_maps(obj, result, ex, settings, texels):
     return described, per_slot
 
 
+STAGE_SECONDS = {}  # of the last store(): where its time goes (convert.finish reports them, not stored)
+
+
 def store(obj, ex, result, digest, settings):
     """Apply a finished conversion to obj. Returns the figures dict."""
+    STAGE_SECONDS.clear()
+    t = time.perf_counter()
     me = obj.data
     prev = obj.get(PROP)
     prev_mats = json.loads(prev.get("converted", "[]")) if prev is not None else []
     half = settings.half_float
     img = float_image("MC %s" % obj.name, result.level0, half=half)
+    STAGE_SECONDS["store_exr_seconds"] = time.perf_counter() - t
     atlas_name = "MC %s atlas" % obj.name
     for name in {atlas_name, prev.get("atlas", "") if prev is not None else ""}:
         old = bpy.data.images.get(name) if name else None
         if old is not None:  # an earlier conversion's (packed by older versions): the preview makes it again
             bpy.data.images.remove(old)
     topology = pipeline.topology_hash(ex.mesh_data.face_sizes, ex.mesh_data.corner_vertices)
+    t = time.perf_counter()
     texels = level0_texels(result, settings, digest, topology)
+    STAGE_SECONDS["store_texels_seconds"] = time.perf_counter() - t
+    t = time.perf_counter()
     samples, samples_in = stored_samples("MC %s samples" % obj.name, result.level0, result.samples, texels, half)
+    STAGE_SECONDS["store_check_seconds"] = time.perf_counter() - t
     store_uv(me, result.uv)
     us3 = np.zeros((len(result.u_s), 3), np.float32)
     us3[:, :2] = result.u_s
@@ -299,7 +310,9 @@ def store(obj, ex, result, digest, settings):
     converted = []
     prev_links = json.loads(prev.get("links", "[]")) if prev is not None else []
     links = prev_links or [slot.link for slot in obj.material_slots]
+    t = time.perf_counter()
     described, map_nodes = store_maps(obj, result, ex, settings, texels)
+    STAGE_SECONDS["store_maps_seconds"] = time.perf_counter() - t
     for k, slot in enumerate(obj.material_slots):
         src, node = ex.materials[k], ex.slot_nodes[k]
         if src is None or (node is None and not map_nodes[k]):
