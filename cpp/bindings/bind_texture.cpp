@@ -232,4 +232,18 @@ void bind_texture(py::module_& m) {
     const std::vector<uint8_t> r = parse_levels(face_r, mesh->mesh.face_count());
     return count_samples(mesh->mesh, r.data());
   }, py::arg("mesh"), py::arg("face_r"));
+
+  // Level-0 texel of every stored sample (the layout alone, no images): see sample_texels().
+  m.def("_sample_texels", [](std::shared_ptr<PyMesh> mesh, py::array_t<int64_t, py::array::c_style | py::array::forcecast> face_r,
+                             const TextureOptions& options) {
+    if (!mesh) throw Error("sample_texels needs a mesh");
+    const std::vector<uint8_t> r = parse_levels(face_r, mesh->mesh.face_count());
+    py::array_t<int64_t> out(py::ssize_t(count_samples(mesh->mesh, r.data())));
+    int64_t* data = out.mutable_data();
+    {
+      py::gil_scoped_release release;
+      sample_texels(mesh->mesh, r.data(), options, data);
+    }
+    return out;
+  }, py::arg("mesh"), py::arg("face_r"), py::arg("options"));
 }

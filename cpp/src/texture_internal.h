@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -98,5 +99,11 @@ void set_write_fault_for_testing(long long bytes);
 
 void fill_texture(const Mesh& mesh, const TextureOptions& options, MeshColors colors, MeshColorTexture& t,
                   Progress& progress);
+
+// sample_texels.cpp: while set on the calling thread, fill_texture() hands the layout and the
+// level-0 colors (after any lowering) to it and fills nothing, so pack_texture() makes the very
+// layout it packs without its images.
+using LayoutHook = std::function<void(const MeshColors& colors, const MeshColorTexture& t)>;
+extern thread_local const LayoutHook* layout_only_hook;
 
 }  // namespace meshcolors

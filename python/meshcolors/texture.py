@@ -104,81 +104,21 @@ def sample_count(mesh, face_r) -> int:
     return int(_core._sample_count(mesh, np.asarray(face_r, np.int64)))
 
 
-def _fmix32(h: np.ndarray) -> np.ndarray:
-    """MurmurHash3's 32-bit finalizer, in place on a uint32 array."""
-    h ^= h >> np.uint32(16)
-    h *= np.uint32(0x85EBCA6B)
-    h ^= h >> np.uint32(13)
-    h *= np.uint32(0xC2B2AE35)
-    h ^= h >> np.uint32(16)
-    return h
-
-
-_CHUNK = 1 << 20  # elements per numpy step: temporaries small enough for malloc to reuse (no page faults)
-
-
-def _index_codes(n: int) -> np.ndarray:
-    """(n, 4) float32 code of every sample index i: i mod 4096, i / 4096 and two 23-bit hashes
-    (integers, exact in float32). A hash that is nearly linear in i (a multiplicative one) would
-    let an extra texel c1 + c2 - c0 carry the code of index i1 + i2 - i0 (seen on spot): these are
-    MurmurHash3's finalizer, of i and of i + 2^31 (mod 2^32)."""
-    enc = np.empty((n, 4), np.float32)
-    mask = np.uint32((1 << 23) - 1)
-    for s0 in range(0, n, _CHUNK):
-        i = np.arange(s0, min(n, s0 + _CHUNK), dtype=np.uint64 if n > 1 << 32 else np.uint32)
-        e = enc[s0:s0 + len(i)]
-        e[:, 0] = i & 4095
-        e[:, 1] = i >> 12
-        h = _fmix32(i.astype(np.uint32))
-        e[:, 2] = h & mask
-        h = i.astype(np.uint32)
-        h += np.uint32(1 << 31)
-        e[:, 3] = _fmix32(h) & mask
-    return enc
-
-
 def sample_texels(mesh, face_r, options: Optional[TextureOptions] = None) -> np.ndarray:
     """Where each stored sample of mesh colors with per-internal-face levels `face_r` lies in
     level 0 of their texture: (N,) int64 flat texel index (row-major, row 0 at the top) into
     pack(mesh, colors, options).level(0), for every colors of those levels (the layout does not
-    depend on the colors), or -1 for a sample that no texel holds as it is (faces lowered to fit
-    max_size). So level(0).reshape(-1, 4)[texels] gives the samples back, as exactly as that
-    image holds them: a level-0 image is enough to store mesh colors.
+    depend on the colors): the first texel that holds the sample as it is (a copy), or -1 for a
+    sample that no texel holds so (faces lowered to fit max_size). So level(0).reshape(-1, 4)[texels]
+    gives the samples back, as exactly as that image holds them: a level-0 image is enough to store
+    mesh colors.
 
-    How: the texture of colors that encode their own index (_index_codes; adjust_8bit off, so no
-    texel is changed), read back from level 0: a texel is a sample's copy when all four channels
-    are that sample's code; extra texels (c1 + c2 - c0) and interpolated ones miss the two
-    hashes (odds about 2**-46 each). Costs one pack of that layout."""
-    r = np.asarray(face_r, np.int64)
-    n = sample_count(mesh, r)
-    enc = _index_codes(n)
-    o = options_with(TextureOptions, options, {}).replace(adjust_8bit=False)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)  # lowered faces: their samples get -1
-        lvl = pack(mesh, colors_from_array(mesh, r, enc), o).level(0)
-    px = lvl.reshape(-1, 4)
-    p64, e64 = px.view(np.uint64), enc.view(np.uint64)
-    it = np.int64 if n > (1 << 31) - 1 else np.int32
-    out = np.full(n, -1, np.int64)
-    starts = list(range(0, len(px), _CHUNK))
-    for t0 in reversed(starts):  # last chunk first: the first texel (row-major) of a sample wins
-        q = px[t0:t0 + _CHUNK]
-        # the sample a texel names by its first two channels (truncated: nonsense for other
-        # texels), kept where all four channels are that sample's code. The whole code is
-        # gathered at once (one 16-byte row per texel: ~98% of texels are a sample's copy, so
-        # gathering the hits' first halves again cost more; 4096^2 scan, 23.5M texels: 1.7 ->
-        # 1.3 s CPU for this loop, same texels)
-        idx = q[:, 1].astype(it)
-        idx <<= 12
-        idx += q[:, 0].astype(it)
-        np.clip(idx, 0, n - 1, out=idx)
-        code = np.take(e64, idx, axis=0)
-        p = p64[t0:t0 + _CHUNK]
-        same = code[:, 1] == p[:, 1]
-        same &= code[:, 0] == p[:, 0]
-        hit = np.flatnonzero(same)
-        out[idx[hit][::-1]] = (t0 + hit)[::-1]
-    return out
+    The core makes pack's layout alone and lists the texels its fill copies one sample into
+    (extra texels c1 + c2 - c0 and interpolated ones are not copies): no images, about 8 bytes per
+    sample beyond a zero colors array of these levels. The GIL is released while working; results
+    do not depend on options.threads."""
+    o = options_with(TextureOptions, options, {})
+    return _core._sample_texels(mesh, np.asarray(face_r, np.int64), o)
 
 
 def read_texture(path: Union[str, os.PathLike], all_levels: bool = False, max_bytes: int = 8 << 30) -> List[np.ndarray]:

@@ -4,9 +4,11 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <random>
 #include <sstream>
 #include <string>
@@ -540,6 +542,45 @@ TEST(Texture, MaxSizeLowersOrThrows) {
   o.exact = false;
   o.max_size = 2;
   EXPECT_THROW(pack_texture(mesh, c, o), ResourceError);
+}
+
+// sample_texels(): each sample's first level-0 texel holding it, found here by value (random
+// colors: no two samples alike, and no extra or interpolated texel equals a sample), with and
+// without lowered faces (their samples: -1), on 1 and 2 threads.
+TEST(Texture, SampleTexelsAreTheFirstCopies) {
+  for (bool quads : {false, true}) {
+    MeshData d = grid(6, quads);
+    Mesh mesh = build_mesh(d.input());
+    std::vector<uint8_t> r(mesh.face_count());
+    for (size_t f = 0; f < r.size(); ++f) r[f] = uint8_t((f * 7 + f / 5) % 5);
+    const MeshColors c = random_colors(mesh, r, 21);
+    for (int max_size : {16384, 40}) {
+      TextureOptions o;
+      o.max_size = max_size;
+      o.adjust_8bit = false;
+      o.threads = 2;
+      std::vector<int64_t> texels(c.sample_count());
+      sample_texels(mesh, r.data(), o, texels.data());
+      o.threads = 1;
+      std::vector<int64_t> one(c.sample_count());
+      sample_texels(mesh, r.data(), o, one.data());
+      EXPECT_EQ(texels, one);
+      const MeshColorTexture t = pack_texture(mesh, c, o);
+      EXPECT_EQ(t.stats.lowered_steps > 0, max_size < 16384);
+      std::map<std::array<float, 4>, int64_t> first;
+      const std::vector<float>& px = t.levels[0].texels;
+      for (size_t k = px.size() / 4; k-- > 0;) first[{px[4 * k], px[4 * k + 1], px[4 * k + 2], px[4 * k + 3]}] = int64_t(k);
+      size_t lost = 0;
+      for (size_t s = 0; s < c.sample_count(); ++s) {
+        const float* v = &c.colors[4 * s];
+        const auto it = first.find({v[0], v[1], v[2], v[3]});
+        ASSERT_EQ(texels[s], it == first.end() ? -1 : it->second) << "sample " << s;
+        if (s < c.vertex_count) ASSERT_GE(texels[s], 0);  // vertices are never lowered
+        lost += texels[s] < 0;
+      }
+      EXPECT_EQ(lost > 0, max_size < 16384);
+    }
+  }
 }
 
 TEST(Texture, RejectsBadInput) {

@@ -166,6 +166,15 @@ struct MeshColorTexture {
 // max_bytes, Cancelled when the progress callback says stop.
 MeshColorTexture pack_texture(const Mesh& mesh, const MeshColors& colors, const TextureOptions& options);
 
+// Where each stored sample of mesh colors with per-internal-face levels face_r lies in level 0 of
+// their texture: out[s] (count_samples(mesh, face_r) entries) = the smallest flat index (row-major,
+// row 0 at the top) of a level-0 texel that pack_texture(mesh, colors, options) writes as an exact
+// copy of sample s, for every colors of those levels (the layout does not depend on the colors),
+// or -1 where no texel holds it as it is (faces or edges lowered to fit max_size; extra texels
+// c3 = c1 + c2 - c0 and interpolated boundary texels are not copies). Makes the layout only.
+// Throws as pack_texture does (Error, ResourceError); results do not depend on options.threads.
+void sample_texels(const Mesh& mesh, const uint8_t* face_r, const TextureOptions& options, int64_t* out);
+
 // One image of a container: Chain -> level `level` (< chain_level_count) at max(1, W >> l) x
 // max(1, H >> l); Atlas -> the atlas (level ignored); Base -> level 0 at its blocks' extent
 // (level ignored).
