@@ -86,8 +86,12 @@ void level0_copies(const Mesh& mesh, const MeshColors& input, const MeshColors& 
 }  // namespace
 
 // The layout is pack_texture()'s own (layout_only_hook stops it before the fill), so lowering to
-// fit max_size and every placement rule come out the same by construction. It still copies a
-// zero colors array of these levels (16 bytes per sample, twice): pack_texture() wants one.
+// fit max_size and every placement rule come out the same by construction. It still needs a
+// zero colors array of these levels, which pack_texture() copies (16 bytes per sample each):
+// on the 4096^2 scan at auto (22.8M samples, 2 threads) 0.8-1.1 s and 869 MB in all (the index
+// codes' pack and matching: 5.8-7.4 s, 1684 MB), over half of it the kernel zeroing the pages of
+// those two arrays (perf); a layout entry of texture_layout.cpp that takes levels, not colors,
+// would leave the result's 8 bytes per sample.
 void sample_texels(const Mesh& mesh, const uint8_t* face_r, const TextureOptions& options, int64_t* out) {
   const MeshColors input = allocate_colors(mesh, face_r, options.max_bytes, options.threads);
   const uint64_t n = input.sample_count();

@@ -114,9 +114,10 @@ def sample_texels(mesh, face_r, options: Optional[TextureOptions] = None) -> np.
     mesh colors.
 
     The core makes pack's layout alone and lists the texels its fill copies one sample into
-    (extra texels c1 + c2 - c0 and interpolated ones are not copies): no images, about 8 bytes per
-    sample beyond a zero colors array of these levels. The GIL is released while working; results
-    do not depend on options.threads."""
+    (extra texels c1 + c2 - c0 and interpolated ones are not copies): no images; memory: the
+    result (8 bytes per sample) and, while it works, a zero colors array of these levels and pack's
+    copy of it (16 bytes per sample each). The GIL is released while working; results do not
+    depend on options.threads."""
     o = options_with(TextureOptions, options, {})
     return _core._sample_texels(mesh, np.asarray(face_r, np.int64), o)
 
