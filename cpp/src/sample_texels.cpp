@@ -77,7 +77,11 @@ void level0_copies(const Mesh& mesh, const MeshColors& input, const MeshColors& 
       const uint64_t face0 = in_faces + input.face_first[f];
       for (uint32_t j = 1; j + 1 <= S; ++j) {
         const uint32_t last = size == 3 ? S - j - 1 : S - 1;
-        for (uint32_t i = 1; i <= last; ++i) store_min(out, face0 + interior_index(size, S, i, j), texel(i, j));
+        // An interior sample is this face's alone and lies at one texel: a plain store (the
+        // compare-exchange of shared samples was most of this loop's time).
+        int64_t* row = out + face0 + interior_index(size, S, 1, j);
+        const int64_t t0 = texel(1, j), step = texel(2, j) - t0;
+        for (uint32_t i = 1; i <= last; ++i) row[i - 1] = t0 + int64_t(i - 1) * step;
       }
     }
   });
@@ -88,10 +92,10 @@ void level0_copies(const Mesh& mesh, const MeshColors& input, const MeshColors& 
 // The layout is pack_texture()'s own (layout_only_hook stops it before the fill), so lowering to
 // fit max_size and every placement rule come out the same by construction. It still needs a
 // zero colors array of these levels, which pack_texture() copies (16 bytes per sample each):
-// on the 4096^2 scan at auto (22.8M samples, 2 threads) 0.8-1.1 s and 869 MB in all (the index
-// codes' pack and matching: 5.8-7.4 s, 1684 MB), over half of it the kernel zeroing the pages of
-// those two arrays (perf); a layout entry of texture_layout.cpp that takes levels, not colors,
-// would leave the result's 8 bytes per sample.
+// on the 4096^2 scan at auto (22.8M samples, 2 threads) 0.5 s and 869 MB in all (the index
+// codes' pack and matching: 5.8-7.4 s, 1684 MB), most of it the kernel zeroing the pages of
+// those two arrays (perf); pack_texture() taking levels without storage here (tried: 0.16 s,
+// 174 MB, same texels) needs a change in texture_layout.cpp.
 void sample_texels(const Mesh& mesh, const uint8_t* face_r, const TextureOptions& options, int64_t* out) {
   const MeshColors input = allocate_colors(mesh, face_r, options.max_bytes, options.threads);
   const uint64_t n = input.sample_count();

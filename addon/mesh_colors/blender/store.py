@@ -59,7 +59,7 @@ def linear_colorspace_name():
 # The samples image was another 237 MB (97 of 326 MB at auto): the same numbers as level 0's
 # sample texels, which sample_texels finds again from the layout alone (store() checks that they
 # give back every sample bit for bit before it leaves the samples image out; the core's
-# sample_texels took 0.8 s on this scan at auto where the pack of index codes took 7.4). Measured, same
+# sample_texels took 0.6 s on this scan at auto where the pack of index codes took 5.8-7.4). Measured, same
 # scan at auto, this code with and without (load 1.4): .blend 99.0 MB against 195.7 MB, store
 # 5.9 s against 2.9 s (the index pack and the check), export 5.8 s against 7.7 s (noise: the texels
 # are remembered from the store; a new session packs them again, +3 to +7 s at density, loaded).
