@@ -2,6 +2,8 @@
 #pragma once
 
 #include <algorithm>
+#include <cstdint>
+#include <cstring>
 
 #include "srgb.h"
 
@@ -15,6 +17,41 @@ inline void to_srgb8(const float* rgba, float out[3]) {
     out[c] = 255.0f * linear_to_srgb(std::clamp(straight, 0.0f, 1.0f));
   }
 }
+
+// to_srgb8 of source texels, remembered by the straight value's bits (direct-mapped; the value is
+// to_srgb8's own, so results are unchanged): an 8-bit source holds at most 256 values per
+// channel, so nearly every source std::pow becomes a lookup. std::pow was 30% of texture_error's
+// instructions on the 4096^2 scan (6 per texel, 3 of them on the source: 91.1M -> 46.0M calls).
+class Srgb8Cache {
+ public:
+  Srgb8Cache() {
+    const float none = code(bits_float(kEmpty));  // what a hit on the empty key must give
+    for (int i = 0; i < kSize; ++i) key_[i] = kEmpty, value_[i] = none;
+  }
+  void operator()(const float* rgba, float out[3]) {
+    const float a = rgba[3];
+    for (int c = 0; c < 3; ++c) {
+      const float straight = a > 1e-6f ? rgba[c] / a : 0.0f;
+      uint32_t bits;
+      std::memcpy(&bits, &straight, 4);
+      const uint32_t i = (bits * 2654435761u) >> (32 - kBits);
+      if (key_[i] != bits) key_[i] = bits, value_[i] = code(straight);
+      out[c] = value_[i];
+    }
+  }
+
+ private:
+  static constexpr int kBits = 12, kSize = 1 << kBits;
+  static constexpr uint32_t kEmpty = 0xFFFFFFFFu;
+  static float bits_float(uint32_t b) {
+    float v;
+    std::memcpy(&v, &b, 4);
+    return v;
+  }
+  static float code(float straight) { return 255.0f * linear_to_srgb(std::clamp(straight, 0.0f, 1.0f)); }  // to_srgb8's
+  uint32_t key_[kSize];
+  float value_[kSize];
+};
 
 // Linear premultiplied RGBA -> straight codes in [0, 255], no transfer curve (non-color data).
 inline void to_code8(const float* rgba, float out[3]) {
@@ -74,11 +111,20 @@ struct ErrorSum {
   void add_codes(const float* source_rgba, const float* mesh_rgba, double w = 1.0) {
     add_encoded(source_rgba, mesh_rgba, w, to_code8);
   }
+  // add() with the source's sRGB codes given (to_srgb8 of source_rgba, e.g. from Srgb8Cache).
+  void add_srgb8(const float* source_srgb8, const float* source_rgba, const float* mesh_rgba, double w = 1.0) {
+    float b[3];
+    to_srgb8(mesh_rgba, b);
+    accumulate(source_srgb8, b, source_rgba, mesh_rgba, w);
+  }
   template <class Encode>
   void add_encoded(const float* source_rgba, const float* mesh_rgba, double w, Encode encode) {
     float a[3], b[3];
     encode(source_rgba, a);
     encode(mesh_rgba, b);
+    accumulate(a, b, source_rgba, mesh_rgba, w);
+  }
+  void accumulate(const float* a, const float* b, const float* source_rgba, const float* mesh_rgba, double w) {
     for (int c = 0; c < 3; ++c) {
       const double l = 255.0 * (double(source_rgba[c]) - mesh_rgba[c]);
       squared_linear += w * l * l;
