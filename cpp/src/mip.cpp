@@ -116,22 +116,31 @@ MeshColors mip_step(const Mesh& mesh, const MeshColors& fine, const VertexEdges&
       const uint32_t size = mesh.face_size(f), S = level_segments(fine.face_r[f]), Sc = level_segments(coarse.face_r[f]);
       if (Sc < 2) continue;
       const float* s = in + 4 * (fine.face_base() + fine.face_first[f]);
-      auto at = [&](uint32_t i, uint32_t j) { return s + 4 * interior_index(size, S, i, j); };
+      // Fine interior row j from its slot (1, j): the taps by row pointer, the sums as written
+      // (interior_index per tap and the per-channel size test were 240M of spot r = 6's 1.06G
+      // pack instructions, callgrind, 1 thread).
+      auto row = [&](uint32_t j) { return s + 4 * interior_index(size, S, 1, j); };
       float* o = out + 4 * (coarse.face_base() + coarse.face_first[f]);
-      for (uint32_t J = 1; J < Sc; ++J)
-        for (uint32_t I = 1; I < (size == 3 ? Sc - J : Sc); ++I, o += 4) {
-          const uint32_t i = 2 * I, j = 2 * J;
-          for (int c = 0; c < 4; ++c) {
-            if (size == 3) {
-              o[c] = 0.25f * at(i, j)[c] + 0.125f * (at(i + 1, j)[c] + at(i - 1, j)[c] + at(i, j + 1)[c] + at(i, j - 1)[c] +
-                                                     at(i + 1, j - 1)[c] + at(i - 1, j + 1)[c]);
-            } else {
-              o[c] = 0.25f * at(i, j)[c] +
-                     0.125f * (at(i + 1, j)[c] + at(i - 1, j)[c] + at(i, j + 1)[c] + at(i, j - 1)[c]) +
-                     0.0625f * (at(i + 1, j + 1)[c] + at(i - 1, j + 1)[c] + at(i + 1, j - 1)[c] + at(i - 1, j - 1)[c]);
-            }
+      for (uint32_t J = 1; J < Sc; ++J) {
+        const uint32_t j = 2 * J;
+        const float *rm = row(j - 1), *r0 = row(j), *rp = row(j + 1);  // rows j - 1, j, j + 1
+        const uint32_t end = size == 3 ? Sc - J : Sc;
+        for (uint32_t I = 1; I < end; ++I, o += 4) {
+          const uint32_t i = 2 * I;
+          // Slot (i + d, row) is row + 4 * (i - 1 + d).
+          const float *c0 = r0 + 4 * (i - 1), *cm = rm + 4 * (i - 1), *cp = rp + 4 * (i - 1);
+          float v[4];
+          if (size == 3) {
+            for (int c = 0; c < 4; ++c)
+              v[c] = 0.25f * c0[c] + 0.125f * (c0[4 + c] + c0[c - 4] + cp[c] + cm[c] + cm[4 + c] + cp[c - 4]);
+          } else {
+            for (int c = 0; c < 4; ++c)
+              v[c] = 0.25f * c0[c] + 0.125f * (c0[4 + c] + c0[c - 4] + cp[c] + cm[c]) +
+                     0.0625f * (cp[4 + c] + cp[c - 4] + cm[4 + c] + cm[c - 4]);
           }
+          for (int c = 0; c < 4; ++c) o[c] = v[c];
         }
+      }
     }
   });
   return coarse;
