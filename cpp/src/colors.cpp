@@ -2,6 +2,7 @@
 #include <algorithm>
 #include <string>
 
+#include "texture_internal.h"
 #include "big_buffer.h"
 #include "lattice.h"
 #include "parallel.h"
@@ -21,7 +22,7 @@ size_t count_samples(const Mesh& mesh, const uint8_t* face_r) {
   return n;
 }
 
-MeshColors allocate_colors(const Mesh& mesh, const uint8_t* face_r, size_t max_bytes, int threads) {
+MeshColors color_structure(const Mesh& mesh, const uint8_t* face_r) {
   const size_t F = mesh.face_count(), E = mesh.edge_count();
   MeshColors mc;
   mc.vertex_count = mesh.vertex_count;
@@ -39,7 +40,12 @@ MeshColors allocate_colors(const Mesh& mesh, const uint8_t* face_r, size_t max_b
   mc.face_first.assign(F + 1, 0);
   for (size_t f = 0; f < F; ++f)
     mc.face_first[f + 1] = mc.face_first[f] + interior_count(mesh.face_size(f), level_segments(mc.face_r[f]));
-  const uint64_t samples = mc.face_base() + mc.face_first[F];
+  return mc;
+}
+
+MeshColors allocate_colors(const Mesh& mesh, const uint8_t* face_r, size_t max_bytes, int threads) {
+  MeshColors mc = color_structure(mesh, face_r);
+  const uint64_t samples = mc.face_base() + mc.face_first[mesh.face_count()];
   const double bytes = double(samples) * 16.0;
   if (bytes > double(max_bytes))
     throw ResourceError("mesh colors would need " + std::to_string(samples) + " samples (" +

@@ -9,8 +9,6 @@
 
 namespace meshcolors {
 
-thread_local const LayoutHook* layout_only_hook = nullptr;
-
 namespace {
 
 // out[s] = min(out[s], texel). Faces write shared vertex and edge samples concurrently; a minimum
@@ -89,16 +87,14 @@ void level0_copies(const Mesh& mesh, const MeshColors& input, const MeshColors& 
 
 }  // namespace
 
-// The layout is pack_texture()'s own (layout_only_hook stops it before the fill), so lowering to
-// fit max_size and every placement rule come out the same by construction. It still needs a
-// zero colors array of these levels, which pack_texture() copies (16 bytes per sample each):
-// on the 4096^2 scan at auto (22.8M samples, 2 threads) 0.5 s and 869 MB in all (the index
-// codes' pack and matching: 5.8-7.4 s, 1684 MB), most of it the kernel zeroing the pages of
-// those two arrays (perf); pack_texture() taking levels without storage here (tried: 0.16 s,
-// 174 MB, same texels) needs a change in texture_layout.cpp.
+// The layout is pack_texture()'s own (pack_or_lay_out with a hook in place of the fill), so
+// lowering to fit max_size and every placement rule come out the same by construction, from the
+// levels alone (no colors: 8 bytes per sample, the result). On the 4096^2 scan at auto (22.8M
+// samples, 2 threads): 0.16 s and 174 MB, against 5.8-7.4 s and 1684 MB for the index codes'
+// pack and matching it replaces (and 0.5 s, 869 MB with a zero colors array packed as colors).
 void sample_texels(const Mesh& mesh, const uint8_t* face_r, const TextureOptions& options, int64_t* out) {
-  const MeshColors input = allocate_colors(mesh, face_r, options.max_bytes, options.threads);
-  const uint64_t n = input.sample_count();
+  const MeshColors input = color_structure(mesh, face_r);
+  const uint64_t n = input.face_base() + input.face_first.back();
   parallel_for(n, uint64_t(1) << 20, options.threads, [&](size_t begin, size_t end) {
     std::fill(out + begin, out + end, std::numeric_limits<int64_t>::max());
   });
@@ -107,12 +103,7 @@ void sample_texels(const Mesh& mesh, const uint8_t* face_r, const TextureOptions
   const LayoutHook hook = [&](const MeshColors& colors, const MeshColorTexture& t) {
     level0_copies(mesh, input, colors, t, o.threads, out);
   };
-  struct Reset {
-    ~Reset() { layout_only_hook = nullptr; }
-  } reset;
-  layout_only_hook = &hook;
-  pack_texture(mesh, input, o);
-  layout_only_hook = nullptr;
+  pack_or_lay_out(mesh, input, o, &hook);
   parallel_for(n, uint64_t(1) << 20, options.threads, [&](size_t begin, size_t end) {
     for (size_t s = begin; s < end; ++s)
       if (out[s] == std::numeric_limits<int64_t>::max()) out[s] = -1;

@@ -309,11 +309,6 @@ void fill_texture(const Mesh& mesh, const TextureOptions& o, MeshColors colors, 
                   Progress& progress) {
   const int L = t.level_count - 1;
   t.levels.assign(L + 1, TextureImage{});
-  if (layout_only_hook) {  // sample_texels(): the layout alone
-    t.level_samples.assign(L + 1, 0);
-    (*layout_only_hook)(colors, t);
-    return;
-  }
   auto rules = std::make_shared<TextureTexelRules>();
   rules->extras.assign(L + 1, {});
   rules->interps.assign(L + 1, {});

@@ -100,10 +100,14 @@ void set_write_fault_for_testing(long long bytes);
 void fill_texture(const Mesh& mesh, const TextureOptions& options, MeshColors colors, MeshColorTexture& t,
                   Progress& progress);
 
-// sample_texels.cpp: while set on the calling thread, fill_texture() hands the layout and the
-// level-0 colors (after any lowering) to it and fills nothing, so pack_texture() makes the very
-// layout it packs without its images.
+// pack_texture() itself with layout_hook null. With a hook (sample_texels.cpp), `input` holds the
+// levels and offsets alone (color_structure: no storage), and the hook gets the layout and the
+// level-0 colors' structure (after any lowering to fit max_size) in place of the fill: the very
+// layout pack_texture() makes, without its images. The texture returned then has no images.
 using LayoutHook = std::function<void(const MeshColors& colors, const MeshColorTexture& t)>;
-extern thread_local const LayoutHook* layout_only_hook;
+MeshColorTexture pack_or_lay_out(const Mesh& mesh, const MeshColors& input, const TextureOptions& options,
+                                 const LayoutHook* layout_hook);
+// Colors' levels and offsets alone (no storage): what the layout needs.
+MeshColors color_structure(const Mesh& mesh, const uint8_t* face_r);
 
 }  // namespace meshcolors

@@ -470,13 +470,16 @@ namespace {
 
 // Lowers the faces at the largest r by one level: their interiors and the edges whose minimum
 // drops come from mip level 1 (the same full weighting as the texture's own levels).
-MeshColors lower_largest(const Mesh& mesh, const MeshColors& colors, const TextureOptions& o, size_t* lowered) {
+// layout_only (sample_texels): the lowered levels and offsets alone, no storage.
+MeshColors lower_largest(const Mesh& mesh, const MeshColors& colors, const TextureOptions& o, size_t* lowered,
+                         bool layout_only) {
   const size_t F = mesh.face_count();
   const uint8_t top = *std::max_element(colors.face_r.begin(), colors.face_r.end());
   std::vector<uint8_t> r = colors.face_r;
   *lowered = 0;
   for (size_t f = 0; f < F; ++f)
     if (r[f] == top) --r[f], ++*lowered;
+  if (layout_only) return color_structure(mesh, r.data());
   MeshColors next = allocate_colors(mesh, r.data(), o.max_bytes, o.threads);
   const MeshColors half = mip_level(mesh, colors, 1, o.threads);
   auto copy = [](const MeshColors& from, uint64_t a, MeshColors& to, uint64_t b, uint64_t n) {
@@ -569,8 +572,15 @@ void assign(const Mesh& mesh, const Layout& lay, MeshColorTexture& t, int thread
 }  // namespace
 
 MeshColorTexture pack_texture(const Mesh& mesh, const MeshColors& input, const TextureOptions& o) {
+  return pack_or_lay_out(mesh, input, o, nullptr);
+}
+
+MeshColorTexture pack_or_lay_out(const Mesh& mesh, const MeshColors& input, const TextureOptions& o,
+                                 const LayoutHook* layout_hook) {
   const auto t0 = std::chrono::steady_clock::now();
-  validate(mesh, input, o);
+  const bool layout_only = layout_hook != nullptr;  // sample_texels(): input has no storage
+  if (layout_only) validate(o);
+  else validate(mesh, input, o);
   Progress progress(&o.progress);
   MeshColorTexture t;
   MeshColors colors;  // = input, the big storage faulted in by all threads (big_buffer.h)
@@ -579,8 +589,10 @@ MeshColorTexture pack_texture(const Mesh& mesh, const MeshColors& input, const T
   colors.edge_r = input.edge_r;
   colors.edge_first = input.edge_first;
   colors.face_first = input.face_first;
-  reserve_faulted(colors.colors, input.colors.size(), o.threads);
-  colors.colors.assign(input.colors.begin(), input.colors.end());
+  if (!layout_only) {
+    reserve_faulted(colors.colors, input.colors.size(), o.threads);
+    colors.colors.assign(input.colors.begin(), input.colors.end());
+  }
   TextureStats st;
   Layout lay;
   // Blocks at the faces' own resolution (SPEC 5: a face that reaches vertex colors early keeps its
@@ -618,7 +630,7 @@ MeshColorTexture pack_texture(const Mesh& mesh, const MeshColors& input, const T
       throw ResourceError("pack: the texture needs " + need + " texels even with vertex colors only, above max_size = " +
                           std::to_string(o.max_size));
     size_t lowered = 0;
-    colors = lower_largest(mesh, colors, o, &lowered);
+    colors = lower_largest(mesh, colors, o, &lowered, layout_only);
     st.lowered_faces += lowered;
     ++st.lowered_steps;
     auto_cap = kMaxLevel;
@@ -662,6 +674,10 @@ MeshColorTexture pack_texture(const Mesh& mesh, const MeshColors& input, const T
   st.matching_maximum = lay.matching_maximum;
   t.stats = st;
 
+  if (layout_only) {  // the layout and the level-0 colors (after any lowering), no images
+    (*layout_hook)(colors, t);
+    return t;
+  }
   const auto tf = std::chrono::steady_clock::now();
   fill_texture(mesh, o, std::move(colors), t, progress);
   t.stats.fill_seconds = seconds_since(tf);
