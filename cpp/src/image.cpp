@@ -91,16 +91,6 @@ inline void bspline_weights(float t, float w[4]) {
   w[3] = (1.0f / 6.0f) * t * t * t;
 }
 
-// Premultiplied sRGB codes back to linear light, premultiplied.
-inline void decode_encoded(float v[4]) {
-  const float a = v[3];
-  if (!(a > 0)) {
-    v[0] = v[1] = v[2] = 0;
-    return;
-  }
-  for (int c = 0; c < 3; ++c) v[c] = srgb_to_linear(std::max(v[c] / a, 0.0f)) * a;
-}
-
 }  // namespace
 
 Image make_image(const float* pixels, int width, int height, int channels, size_t row_stride,
@@ -145,7 +135,7 @@ void fetch_filtered(const Image& im, int64_t gx, int64_t gy, float fx, float fy,
     for (int k = 0; k < 4; ++k) out[k] = t[k];
     return;
   }
-  const bool encoded = im.filter_space == FilterSpace::Encoded && im.encoded != nullptr;
+  const bool encoded = filters_encoded(im);
   const float* src = encoded ? im.encoded : im.texels;
   if (im.interpolation == Interpolation::Cubic) {
     float wx[4], wy[4];

@@ -485,13 +485,14 @@ FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi, do
   glm::vec2 c[4];
   const TexelFrame frame = face_texel_corners(mesh, f, image, c);
   // Every point the estimate taps lies in the corners' bounding box: inside the image, the taps
-  // take fetch_inside (the same values as fetch_bilinear, without its wrap and clip tests).
+  // take fetch_inside (the same values as fetch_bilinear, without its wrap and clip tests; an
+  // encoded image's decoded, fetch_inside_decoded).
   glm::vec2 lo = c[0], hi_corner = c[0];
   for (uint32_t k = 1; k < size; ++k) lo = glm::min(lo, c[k]), hi_corner = glm::max(hi_corner, c[k]);
   const bool inside = face_inside(image, frame, lo.x, lo.y, hi_corner.x, hi_corner.y);
   const int64_t origin = frame.y0 * image.width + frame.x0;
   auto fetch = [&](glm::vec2 q, float* dst) {
-    if (inside) fetch_inside(image.texels, image.width, origin, q.x, q.y, dst);
+    if (inside) fetch_inside_decoded(image, origin, q.x, q.y, dst);
     else fetch_bilinear(image, frame, q.x, q.y, dst);
   };
   // A face of few texel centres is judged between them (kJudgedTexels): the filtered texture

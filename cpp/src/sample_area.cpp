@@ -314,8 +314,10 @@ void integrate_face(const Mesh& mesh, size_t f, uint32_t S, const Image& image, 
   const QuadratureRule rule = face_rule(mesh, f, S, image, options, base == nullptr);
   const float* t0 = mesh.uv(mesh.corner(f, 0));
   const TexelFrame frame = texel_frame(image, t0[0], t0[1]);
-  // (The triangle fast path taps ordinary images only: a normal map's taps are decoded below.)
-  if (size == 3 && base && image.normal_map == NormalMap::None &&
+  // (The triangle fast path taps ordinary images only: a normal map's taps are decoded below.
+  // Nor encoded ones: its sums are rounded otherwise than the walk's below, and an encoded
+  // image's area colors stay bit-identical to the walk's.)
+  if (size == 3 && base && image.normal_map == NormalMap::None && !filters_encoded(image) &&
       residual_triangle_inside(mesh, f, S, image, options, frame, *rule.points, base, num, den, weight_scale))
     return;
   std::fill(num, num + 4 * n_slots, 0.0f);

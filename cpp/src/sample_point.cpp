@@ -119,6 +119,10 @@ void point_taps(const Mesh& mesh, const MeshColors& colors, const Image* images,
       }
       return;
     }
+    if (filters_encoded(image)) {
+      walk([&](float x, float y, float* out) { fetch_inside_decoded(image, origin, x, y, out); }, NoDecode{});
+      return;
+    }
     walk([&](float x, float y, float* out) { fetch_inside(image.texels, image.width, origin, x, y, out); }, NoDecode{});
   } else {
     walk(general, NoDecode{});

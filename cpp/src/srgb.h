@@ -1,6 +1,7 @@
 // Internal: the sRGB transfer function (IEC 61966-2-1).
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 
@@ -14,6 +15,23 @@ inline float srgb_to_linear(float v) {
 inline float linear_to_srgb(float v) {
   if (!(v > 0)) return 0;
   return v <= 0.0031308f ? v * 12.92f : 1.055f * std::pow(v, 1.0f / 2.4f) - 0.055f;
+}
+
+// Premultiplied sRGB codes (a tap of Image::encoded) back to linear light, premultiplied: what
+// fetch_filtered does to each tap of a FilterSpace::Encoded image (and the inside kernels too,
+// texel_fetch.h, so their taps stay bit-identical to it).
+inline void decode_encoded(float v[4]) {
+  const float a = v[3];
+  if (!(a > 0)) {
+    v[0] = v[1] = v[2] = 0;
+    return;
+  }
+  for (int c = 0; c < 3; ++c) v[c] = srgb_to_linear(std::max(v[c] / a, 0.0f)) * a;
+}
+
+// Whether taps of `im` interpolate its encoded copy (then decode_encoded each tap).
+inline bool filters_encoded(const Image& im) {
+  return im.filter_space == FilterSpace::Encoded && im.encoded != nullptr;
 }
 
 // Texel index along an axis of n texels after the wrap mode (defined in image.cpp).

@@ -10,6 +10,9 @@
 #include <cstring>
 
 #include <glm/glm.hpp>
+#if defined(__SSE__)
+#include <xmmintrin.h>
+#endif
 
 #include "meshcolors/meshcolors.h"
 #include "srgb.h"
@@ -68,7 +71,7 @@ inline void fetch_bilinear(const Image& im, const TexelFrame& frame, float lx, f
   iy -= ly < float(iy);
   const float fx = lx - float(ix), fy = ly - float(iy);
   const int64_t gx = frame.x0 + ix, gy = frame.y0 + iy;
-  if (im.interpolation != Interpolation::Linear || im.encoded != nullptr) {
+  if (im.interpolation != Interpolation::Linear) {
     fetch_filtered(im, gx, gy, fx, fy, out);
     return;
   }
@@ -81,30 +84,40 @@ inline void fetch_bilinear(const Image& im, const TexelFrame& frame, float lx, f
     fetch_filtered(im, gx, gy, fx, fy, out);
     return;
   }
+  // An encoded image's taps too (fetch_filtered's bilinear on its encoded copy, then its decode:
+  // the same operations, so the same values).
+  const bool encoded = filters_encoded(im);
+  const float* src = encoded ? im.encoded : im.texels;
   const size_t w = size_t(im.width);
-  const float* a = im.texels + 4 * (size_t(y0) * w + x0);
-  const float* b = im.texels + 4 * (size_t(y0) * w + x1);
-  const float* c = im.texels + 4 * (size_t(y1) * w + x0);
-  const float* d = im.texels + 4 * (size_t(y1) * w + x1);
+  const float* a = src + 4 * (size_t(y0) * w + x0);
+  const float* b = src + 4 * (size_t(y0) * w + x1);
+  const float* c = src + 4 * (size_t(y1) * w + x0);
+  const float* d = src + 4 * (size_t(y1) * w + x1);
   for (int k = 0; k < 4; ++k) {
     const float top = a[k] + fx * (b[k] - a[k]);
     const float bottom = c[k] + fx * (d[k] - c[k]);
     out[k] = top + fy * (bottom - top);
   }
+  if (encoded) decode_encoded(out);
 }
 
-// The fast path of a face (issue 13): a Linear image without an encoded copy, and every point of
-// the face (its local corners' bounding box, lo and hi, in `frame`) a margin inside the texel
-// centres' square [0, width - 1] x [0, height - 1], so no tap needs a wrap or a clip. Taps of
-// such a face may use fetch_inside. The margin (1/64 texel) is far above the rounding of points
-// interpolated between the corners (faces are at most 65536 texels across here).
+// The fast path of a face (issue 13): a Linear image, and every point of the face (its local
+// corners' bounding box, lo and hi, in `frame`) a margin inside the texel centres' square
+// [0, width - 1] x [0, height - 1], so no tap needs a wrap or a clip. Taps of such a face may use
+// fetch_inside on tap_texels(im), then decode_encoded where filters_encoded(im) (InsideTaps4 does
+// both). The margin (1/64 texel) is far above the rounding of points interpolated between the
+// corners (faces are at most 65536 texels across here).
 inline bool face_inside(const Image& im, const TexelFrame& frame, float lo_x, float lo_y, float hi_x, float hi_y) {
-  if (im.interpolation != Interpolation::Linear || im.encoded != nullptr) return false;
+  if (im.interpolation != Interpolation::Linear) return false;
   constexpr double margin = 1.0 / 64;
   return double(lo_x) + double(frame.x0) >= margin && double(lo_y) + double(frame.y0) >= margin &&
          double(hi_x) + double(frame.x0) <= im.width - 1 - margin &&
          double(hi_y) + double(frame.y0) <= im.height - 1 - margin;
 }
+
+// The texels a Linear image's taps interpolate: the encoded copy of a FilterSpace::Encoded image
+// (each tap then decoded: decode_encoded), else the linear texels.
+inline const float* tap_texels(const Image& im) { return filters_encoded(im) ? im.encoded : im.texels; }
 
 // Four channels as one value: GCC/Clang vector extensions (SSE registers on x86-64, NEON on
 // arm64). The kernels below were scalar and spilled without them (189 instructions per
@@ -193,21 +206,79 @@ inline void fetch_inside_x4_small(const float* texels, int32_t width4, int32_t o
   }
 }
 
+// decode_encoded on a tap held in a vector (alpha in lane 3, kept): the same operations per
+// channel (the division by alpha, the max with 0, srgb_to_linear's branch and formulas lane for
+// lane, std::pow per channel that needs it, the product with alpha), so the same values.
+inline f4 decode_encoded4(f4 v) {
+  const float a = v[3];
+  if (!(a > 0)) return f4{0, 0, 0, a};
+  const f4 zero = {0, 0, 0, 0};
+  f4 x = v / a;
+  x = x < zero ? zero : x;  // std::max(x, 0.0f), -0 and NaN included
+  const f4 lin = x / 12.92f, y = (x + 0.055f) / 1.055f;
+  f4 r = v;
+  for (int c = 0; c < 3; ++c) r[c] = (x[c] <= 0.04045f ? lin[c] : std::pow(y[c], 2.4f)) * a;
+  return r;
+}
+
+// decode_encoded4 on four taps at once: the taps transposed to channel vectors, so each
+// channel's division, max, branch values and product take one vector instruction for the four
+// taps, std::pow called only for the lanes that need it; lane for lane the same operations as
+// decode_encoded, so the same values.
+inline void decode_encoded_x4(f4 v[4]) {
+  f4 R = v[0], G = v[1], B = v[2], A = v[3];
+#if defined(__SSE__)
+  _MM_TRANSPOSE4_PS(R, G, B, A);
+#else
+  R = f4{v[0][0], v[1][0], v[2][0], v[3][0]}, G = f4{v[0][1], v[1][1], v[2][1], v[3][1]};
+  B = f4{v[0][2], v[1][2], v[2][2], v[3][2]}, A = f4{v[0][3], v[1][3], v[2][3], v[3][3]};
+#endif
+  const f4 zero = {0, 0, 0, 0};
+  const i4 live = A > zero;  // !(a > 0): the colour is 0 (NaN alpha included)
+  f4 C[3] = {R, G, B};
+  for (int c = 0; c < 3; ++c) {
+    f4 x = C[c] / A;
+    x = x < zero ? zero : x;  // std::max(x, 0.0f)
+    const f4 y = (x + 0.055f) / 1.055f;
+    f4 p = x / 12.92f;
+    const i4 pw = live & ~(x <= 0.04045f);
+    for (int k = 0; k < 4; ++k)
+      if (pw[k]) p[k] = std::pow(y[k], 2.4f);
+    C[c] = live ? p * A : zero;
+  }
+  R = C[0], G = C[1], B = C[2];
+#if defined(__SSE__)
+  _MM_TRANSPOSE4_PS(R, G, B, A);
+  v[0] = R, v[1] = G, v[2] = B, v[3] = A;
+#else
+  for (int k = 0; k < 4; ++k) v[k] = f4{R[k], G[k], B[k], A[k]};
+#endif
+}
+
 // Four inside taps in one face's window (texels at `origin` of image `im`, which face_inside
-// accepted): fetch_inside_x4_small where small_texels allows it, else fetch_inside_x4. The
-// choice is made once per face; the same taps and values as calling the chosen one directly.
+// accepted): fetch_inside_x4_small where small_texels allows it, else fetch_inside_x4, on
+// tap_texels(im), each tap decoded (decode_encoded4) where the image filters encoded. The
+// choices are made once per face; the same taps and values as fetch_bilinear's.
 struct InsideTaps4 {
   const float* texels;
   int64_t width, origin;
   int32_t width4, origin4;
-  bool small;
+  bool small, encoded;
   InsideTaps4(const Image& im, int64_t origin_)
-      : texels(im.texels), width(im.width), origin(origin_), width4(int32_t(4 * im.width)),
-        origin4(int32_t(4 * origin_)), small(small_texels(im)) {}
+      : texels(tap_texels(im)), width(im.width), origin(origin_), width4(int32_t(4 * im.width)),
+        origin4(int32_t(4 * origin_)), small(small_texels(im)), encoded(filters_encoded(im)) {}
   __attribute__((always_inline)) void operator()(f4 X, f4 Y, f4 out[4]) const {
     if (small) fetch_inside_x4_small(texels, width4, origin4, X, Y, out);
     else fetch_inside_x4(texels, width, origin, X, Y, out);
+    if (encoded) decode_encoded_x4(out);
   }
 };
+
+// One inside tap (fetch_inside) of image `im` for a face that face_inside accepted, decoded
+// where the image filters encoded: fetch_bilinear's value.
+inline void fetch_inside_decoded(const Image& im, int64_t origin, float lx, float ly, float* out) {
+  if (!filters_encoded(im)) return fetch_inside(im.texels, im.width, origin, lx, ly, out);
+  store4(out, decode_encoded4(fetch_inside4(im.encoded, im.width, origin, lx, ly)));
+}
 
 }  // namespace meshcolors

@@ -4,11 +4,14 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstring>
+#include <random>
 #include <string>
 #include <vector>
 
 #include "meshcolors/meshcolors.h"
 #include "meshcolors/texture.h"
+#include "texel_fetch.h"
 
 using namespace meshcolors;
 
@@ -81,6 +84,79 @@ TEST(Image, EncodedFilterSpace) {
   Image linear_source = ramp_image(2, 1, Wrap::Clamp);
   set_filtering(linear_source, Interpolation::Linear, FilterSpace::Encoded);
   EXPECT_EQ(linear_source.encoded, nullptr);  // only sRGB images have codes to filter
+}
+
+// An sRGB RGBA image of random codes filtered encoded (alpha 0, 255 and between among them).
+Image random_encoded_image(int w, int h, Wrap wrap) {
+  std::mt19937 rng(7);
+  std::vector<uint8_t> px(size_t(w) * h * 4);
+  for (size_t k = 0; k < px.size(); ++k) px[k] = uint8_t(rng() % 256);
+  for (size_t k = 3; k < px.size(); k += 16) px[k] = 0;
+  for (size_t k = 7; k < px.size(); k += 16) px[k] = 255;
+  Image im = make_image_u8(px.data(), w, h, 4, 0, ColorSpace::SRGB, wrap);
+  set_filtering(im, Interpolation::Linear, FilterSpace::Encoded);
+  return im;
+}
+
+TEST(Image, EncodedInsideTapsEqualFetchFiltered) {
+  // The inside kernels on an encoded image (fetch_inside_x4 / _small, then decode_encoded_x4;
+  // fetch_inside_decoded; fetch_bilinear) give fetch_filtered's taps bit for bit.
+  const Image im = random_encoded_image(37, 29, Wrap::Repeat);
+  ASSERT_TRUE(filters_encoded(im));
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> ux(0.02f, 35.98f), uy(0.02f, 27.98f);
+  const TexelFrame frame;  // origin 0: local coordinates are texel coordinates
+  const InsideTaps4 x4(im, 0);
+  for (int n = 0; n < 2000; ++n) {
+    f4 X, Y;
+    for (int k = 0; k < 4; ++k) X[k] = ux(rng), Y[k] = uy(rng);
+    if (n == 0) X[1] = 3.0f, Y[1] = 5.0f;  // a texel centre: the taps' fractions 0
+    f4 got[4], big[4];
+    x4(X, Y, got);
+    fetch_inside_x4(im.encoded, im.width, 0, X, Y, big);
+    decode_encoded_x4(big);
+    for (int k = 0; k < 4; ++k) {
+      const int64_t gx = int64_t(std::floor(X[k])), gy = int64_t(std::floor(Y[k]));
+      float want[4], one[4], general[4], g4[4], b4[4];
+      fetch_filtered(im, gx, gy, X[k] - float(gx), Y[k] - float(gy), want);
+      fetch_inside_decoded(im, 0, X[k], Y[k], one);
+      fetch_bilinear(im, frame, X[k], Y[k], general);
+      store4(g4, got[k]), store4(b4, big[k]);
+      ASSERT_EQ(std::memcmp(want, g4, sizeof want), 0) << "InsideTaps4 at " << X[k] << ", " << Y[k];
+      ASSERT_EQ(std::memcmp(want, b4, sizeof want), 0) << "fetch_inside_x4 at " << X[k] << ", " << Y[k];
+      ASSERT_EQ(std::memcmp(want, one, sizeof want), 0) << "fetch_inside_decoded at " << X[k] << ", " << Y[k];
+      ASSERT_EQ(std::memcmp(want, general, sizeof want), 0) << "fetch_bilinear at " << X[k] << ", " << Y[k];
+    }
+  }
+}
+
+TEST(Image, EncodedSamplerFastPathEqualsGeneralPath) {
+  // A triangle and a quad inside an encoded image (the samplers' inside kernels), against the
+  // same faces one image width to the right (Repeat: the same texels through the general taps,
+  // the same local coordinates: UVs in 64ths). Point, area and fit colors bit for bit.
+  const float pos[15] = {0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0, 2, 0.5f, 0};
+  const uint32_t sizes[2] = {4, 3}, cv[7] = {0, 1, 2, 3, 1, 4, 2};
+  const float uv[14] = {5 / 64.f, 6 / 64.f, 40 / 64.f, 3 / 64.f, 43 / 64.f, 37 / 64.f, 7 / 64.f, 41 / 64.f,
+                        40 / 64.f, 3 / 64.f, 59 / 64.f, 20 / 64.f, 43 / 64.f, 37 / 64.f};
+  float shifted[14];
+  for (int k = 0; k < 14; ++k) shifted[k] = k % 2 == 0 ? uv[k] + 1.0f : uv[k];
+  auto mesh_with = [&](const float* uvs) {
+    MeshInput in;
+    in.positions = pos, in.vertex_count = 5, in.face_sizes = sizes, in.face_count = 2;
+    in.corner_vertices = cv, in.corner_count = 7, in.corner_uvs = uvs;
+    return build_mesh(in);
+  };
+  const Mesh inside = mesh_with(uv), across = mesh_with(shifted);
+  const Image im = random_encoded_image(64, 64, Wrap::Repeat);
+  for (Method method : {Method::Point, Method::Area, Method::Fit})
+    for (int r : {2, 6}) {
+      SampleOptions o;
+      o.method = method, o.policy = Policy::Fixed, o.fixed_r = r;
+      const MeshColors a = sample(inside, &im, 1, o), b = sample(across, &im, 1, o);
+      ASSERT_EQ(a.colors.size(), b.colors.size());
+      EXPECT_EQ(std::memcmp(a.colors.data(), b.colors.data(), a.colors.size() * sizeof(float)), 0)
+          << "method " << int(method) << ", r = " << r;
+    }
 }
 
 TEST(Image, SamplerUsesTheImageFiltering) {
