@@ -323,6 +323,63 @@ void integrate_face(const Mesh& mesh, size_t f, uint32_t S, const Image& image, 
   std::fill(num, num + 4 * n_slots, 0.0f);
   std::fill(den, den + n_slots, 0.0f);
   float c[4];
+  // A point's residual (tap c minus the base's interpolation) and its sums into the slots.
+  auto add = [&](const uint64_t* slots, const float* phi, int count, double w, float* c) {
+    if (base)
+      for (int k = 0; k < count; ++k)
+        for (int ch = 0; ch < 4; ++ch) c[ch] -= phi[k] * base[4 * slots[k] + ch];
+    const float wf = float(w);
+    for (int k = 0; k < count; ++k) {
+      const float wk = wf * phi[k];
+      float* out = num + 4 * slots[k];
+      for (int ch = 0; ch < 4; ++ch) out[ch] += wk * c[ch];
+      den[slots[k]] += wk;
+    }
+  };
+  if (image.normal_map == NormalMap::None && filters_encoded(image)) {
+    glm::vec2 lo, hi;
+    for (uint32_t k = 0; k < size; ++k) {
+      const float* t = mesh.uv(mesh.corner(f, k));
+      glm::vec2 l;
+      frame.local(image, t[0], t[1], &l.x, &l.y);
+      lo = k ? glm::min(lo, l) : l, hi = k ? glm::max(hi, l) : l;
+    }
+    if (face_inside(image, frame, lo.x, lo.y, hi.x, hi.y)) {
+      // An encoded face inside the image: the walk's points and sums, in its order, with the
+      // taps four points at a time (InsideTaps4: the inside kernels and decode_encoded_x4, the
+      // same tap values), each point's sums added once its four are tapped: the same values.
+      const InsideTaps4<true> x4(image, frame.y0 * image.width + frame.x0);
+      struct Pending {
+        uint64_t slots[4];
+        float phi[4];
+        double w;
+        int count;
+      } pending[4];
+      f4 X = {0, 0, 0, 0}, Y = X;
+      int n = 0;
+      auto flush = [&]() {
+        for (int k = n; k < 4; ++k) X[k] = X[0], Y[k] = Y[0];  // unused lanes: the first point
+        f4 taps[4];
+        x4(X, Y, taps);
+        for (int k = 0; k < n; ++k) {
+          store4(c, taps[k]);
+          add(pending[k].slots, pending[k].phi, pending[k].count, pending[k].w, c);
+        }
+        n = 0;
+      };
+      for_each_quadrature_point(mesh, f, S, *rule.points, options.weighting, image, frame,
+                                [&](const uint64_t* slots, const float* phi, int count, double w, float lx, float ly,
+                                    float, float) {
+        Pending& p = pending[n];
+        for (int k = 0; k < count; ++k) p.slots[k] = slots[k], p.phi[k] = phi[k];
+        p.w = w, p.count = count;
+        X[n] = lx, Y[n] = ly;
+        if (++n == 4) flush();
+      }, weight_scale);
+      if (n) flush();
+      return;
+    }
+  }
   // A normal map decodes each tap in the face's tangent frame (before the base is subtracted:
   // the base is already decoded); the branch is per face, ordinary images decode nothing.
   auto integrate = [&](const auto& decode) {
@@ -331,16 +388,7 @@ void integrate_face(const Mesh& mesh, size_t f, uint32_t S, const Image& image, 
                                   float x, float y) {
       fetch_bilinear(image, frame, lx, ly, c);
       decode(x, y, c);
-      if (base)
-        for (int k = 0; k < count; ++k)
-          for (int ch = 0; ch < 4; ++ch) c[ch] -= phi[k] * base[4 * slots[k] + ch];
-      const float wf = float(w);
-      for (int k = 0; k < count; ++k) {
-        const float wk = wf * phi[k];
-        float* out = num + 4 * slots[k];
-        for (int ch = 0; ch < 4; ++ch) out[ch] += wk * c[ch];
-        den[slots[k]] += wk;
-      }
+      add(slots, phi, count, w, c);
     }, weight_scale);
   };
   if (image.normal_map == NormalMap::Tangent) integrate(TangentDecode{face_tangent_frame(mesh, f)});

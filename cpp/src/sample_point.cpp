@@ -72,51 +72,55 @@ void point_taps(const Mesh& mesh, const MeshColors& colors, const Image* images,
       // interior rows' start + (i / S) e1, the boundary's face_point. The point call on spot at
       // density, 1 thread: 241.7 M -> 197.7 M instructions with the interior rows in fours,
       // -> ~150 M with the boundary too and the indices in lanes (bench/kernels.py).
-      const InsideTaps4 x4(image, origin);
-      const glm::vec2 e1 = c[1] - c[0], e2 = c[2] - c[0];
-      const f4 lane = {0, 1, 2, 3};
-      if (bnd) {
-        // Boundary slot k * S + p: (p, 0) on edge 0, (S - p, p) on edge 1, (0, S - p) on edge 2,
-        // at face_point's (c0 + x e1) + y e2. Lanes past the edge's end repeat its last point.
-        const f4 last = {float(S - 1), float(S - 1), float(S - 1), float(S - 1)}, zero = {0, 0, 0, 0};
-        const f4 fS = zero + float(S);
-        for (uint32_t k = 0; k < 3; ++k)
-          for (uint32_t p = 0; p < S; p += 4) {
-            f4 P = float(p) + lane;
-            P = P < last ? P : last;
-            const f4 a = k == 0 ? P : k == 1 ? fS - P : zero, b = k == 0 ? zero : k == 1 ? P : fS - P;
-            const f4 x = a * invS, y = b * invS;
+      // (An encoded image's taps decoded: InsideTaps4<true>, chosen once per face.)
+      auto triangle = [&](const auto& x4) {
+        const glm::vec2 e1 = c[1] - c[0], e2 = c[2] - c[0];
+        const f4 lane = {0, 1, 2, 3};
+        if (bnd) {
+          // Boundary slot k * S + p: (p, 0) on edge 0, (S - p, p) on edge 1, (0, S - p) on edge 2,
+          // at face_point's (c0 + x e1) + y e2. Lanes past the edge's end repeat its last point.
+          const f4 last = {float(S - 1), float(S - 1), float(S - 1), float(S - 1)}, zero = {0, 0, 0, 0};
+          const f4 fS = zero + float(S);
+          for (uint32_t k = 0; k < 3; ++k)
+            for (uint32_t p = 0; p < S; p += 4) {
+              f4 P = float(p) + lane;
+              P = P < last ? P : last;
+              const f4 a = k == 0 ? P : k == 1 ? fS - P : zero, b = k == 0 ? zero : k == 1 ? P : fS - P;
+              const f4 x = a * invS, y = b * invS;
+              f4 v[4];
+              x4((c[0].x + x * e1.x) + y * e2.x, (c[0].y + x * e1.y) + y * e2.y, v);
+              float* out = bnd + 4 * (k * S + p);
+              if (p + 4 <= S) {
+                store4(out, v[0]), store4(out + 4, v[1]), store4(out + 8, v[2]), store4(out + 12, v[3]);
+              } else {
+                for (uint32_t m = 0; m < S - p; ++m) store4(out + 4 * m, v[m]);
+              }
+            }
+        }
+        if (!interior) return;
+        for (uint32_t j = 1; j < S; ++j) {
+          const uint32_t row = S - j;
+          const glm::vec2 start = c[0] + (float(j) * invS) * e2;
+          // Lanes past the row's end repeat its last point (inside the face) and are not stored.
+          const f4 last = {float(row - 1), float(row - 1), float(row - 1), float(row - 1)};
+          for (uint32_t i = 1; i < row; i += 4) {
+            f4 I = float(i) + lane;
+            I = I < last ? I : last;
+            const f4 s = I * invS;
             f4 v[4];
-            x4((c[0].x + x * e1.x) + y * e2.x, (c[0].y + x * e1.y) + y * e2.y, v);
-            float* out = bnd + 4 * (k * S + p);
-            if (p + 4 <= S) {
+            x4(start.x + s * e1.x, start.y + s * e1.y, v);
+            float* out = interior + 4 * (i - 1);
+            if (i + 4 <= row) {
               store4(out, v[0]), store4(out + 4, v[1]), store4(out + 8, v[2]), store4(out + 12, v[3]);
             } else {
-              for (uint32_t m = 0; m < S - p; ++m) store4(out + 4 * m, v[m]);
+              for (uint32_t k = 0; k < row - i; ++k) store4(out + 4 * k, v[k]);
             }
           }
-      }
-      if (!interior) return;
-      for (uint32_t j = 1; j < S; ++j) {
-        const uint32_t row = S - j;
-        const glm::vec2 start = c[0] + (float(j) * invS) * e2;
-        // Lanes past the row's end repeat its last point (inside the face) and are not stored.
-        const f4 last = {float(row - 1), float(row - 1), float(row - 1), float(row - 1)};
-        for (uint32_t i = 1; i < row; i += 4) {
-          f4 I = float(i) + lane;
-          I = I < last ? I : last;
-          const f4 s = I * invS;
-          f4 v[4];
-          x4(start.x + s * e1.x, start.y + s * e1.y, v);
-          float* out = interior + 4 * (i - 1);
-          if (i + 4 <= row) {
-            store4(out, v[0]), store4(out + 4, v[1]), store4(out + 8, v[2]), store4(out + 12, v[3]);
-          } else {
-            for (uint32_t k = 0; k < row - i; ++k) store4(out + 4 * k, v[k]);
-          }
+          interior += next_row(j);
         }
-        interior += next_row(j);
-      }
+      };
+      if (filters_encoded(image)) triangle(InsideTaps4<true>(image, origin));
+      else triangle(InsideTaps4<false>(image, origin));
       return;
     }
     if (filters_encoded(image)) {

@@ -256,21 +256,24 @@ inline void decode_encoded_x4(f4 v[4]) {
 }
 
 // Four inside taps in one face's window (texels at `origin` of image `im`, which face_inside
-// accepted): fetch_inside_x4_small where small_texels allows it, else fetch_inside_x4, on
-// tap_texels(im), each tap decoded (decode_encoded4) where the image filters encoded. The
-// choices are made once per face; the same taps and values as fetch_bilinear's.
+// accepted): fetch_inside_x4_small where small_texels allows it, else fetch_inside_x4; Encoded
+// (for an image that filters_encoded) on its encoded copy, each tap then decoded
+// (decode_encoded_x4). The small choice is made once per face, the encoded one by the caller (a
+// template argument: a test per call cost the linear point call on spot 146.5 M -> 153.2 M
+// instructions); the same taps and values as fetch_bilinear's.
+template <bool Encoded = false>
 struct InsideTaps4 {
   const float* texels;
   int64_t width, origin;
   int32_t width4, origin4;
-  bool small, encoded;
+  bool small;
   InsideTaps4(const Image& im, int64_t origin_)
-      : texels(tap_texels(im)), width(im.width), origin(origin_), width4(int32_t(4 * im.width)),
-        origin4(int32_t(4 * origin_)), small(small_texels(im)), encoded(filters_encoded(im)) {}
+      : texels(Encoded ? im.encoded : im.texels), width(im.width), origin(origin_), width4(int32_t(4 * im.width)),
+        origin4(int32_t(4 * origin_)), small(small_texels(im)) {}
   __attribute__((always_inline)) void operator()(f4 X, f4 Y, f4 out[4]) const {
     if (small) fetch_inside_x4_small(texels, width4, origin4, X, Y, out);
     else fetch_inside_x4(texels, width, origin, X, Y, out);
-    if (encoded) decode_encoded_x4(out);
+    if (Encoded) decode_encoded_x4(out);
   }
 };
 

@@ -106,7 +106,7 @@ TEST(Image, EncodedInsideTapsEqualFetchFiltered) {
   std::mt19937 rng(3);
   std::uniform_real_distribution<float> ux(0.02f, 35.98f), uy(0.02f, 27.98f);
   const TexelFrame frame;  // origin 0: local coordinates are texel coordinates
-  const InsideTaps4 x4(im, 0);
+  const InsideTaps4<true> x4(im, 0);
   for (int n = 0; n < 2000; ++n) {
     f4 X, Y;
     for (int k = 0; k < 4; ++k) X[k] = ux(rng), Y[k] = uy(rng);
