@@ -487,9 +487,7 @@ FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi, do
   // Every point the estimate taps lies in the corners' bounding box: inside the image, the taps
   // take fetch_inside (the same values as fetch_bilinear, without its wrap and clip tests; an
   // encoded image's decoded, fetch_inside_decoded).
-  glm::vec2 lo = c[0], hi_corner = c[0];
-  for (uint32_t k = 1; k < size; ++k) lo = glm::min(lo, c[k]), hi_corner = glm::max(hi_corner, c[k]);
-  const bool inside = face_inside(image, frame, lo.x, lo.y, hi_corner.x, hi_corner.y);
+  const bool inside = corners_inside(image, frame, c, size);
   const int64_t origin = frame.y0 * image.width + frame.x0;
   auto fetch = [&](glm::vec2 q, float* dst) {
     if (inside) fetch_inside_decoded(image, origin, q.x, q.y, dst);

@@ -56,8 +56,7 @@ bool residual_triangle_inside(const Mesh& mesh, size_t f, uint32_t S, const Imag
     const float* t = mesh.uv(mesh.corner(f, k));
     frame.local(image, t[0], t[1], &c[k].x, &c[k].y);
   }
-  const glm::vec2 lo = glm::min(glm::min(c[0], c[1]), c[2]), hi = glm::max(glm::max(c[0], c[1]), c[2]);
-  if (!face_inside(image, frame, lo.x, lo.y, hi.x, hi.y)) return false;
+  if (!corners_inside(image, frame, c, 3)) return false;
   const int64_t origin = frame.y0 * image.width + frame.x0;
   const glm::vec2 t0 = c[0], t1 = c[1] - c[0], t2 = c[2] - c[0];
   const float invS = 1.0f / float(S);
@@ -337,14 +336,9 @@ void integrate_face(const Mesh& mesh, size_t f, uint32_t S, const Image& image, 
     }
   };
   if (image.normal_map == NormalMap::None && filters_encoded(image)) {
-    glm::vec2 lo, hi;
-    for (uint32_t k = 0; k < size; ++k) {
-      const float* t = mesh.uv(mesh.corner(f, k));
-      glm::vec2 l;
-      frame.local(image, t[0], t[1], &l.x, &l.y);
-      lo = k ? glm::min(lo, l) : l, hi = k ? glm::max(hi, l) : l;
-    }
-    if (face_inside(image, frame, lo.x, lo.y, hi.x, hi.y)) {
+    glm::vec2 corners[4];
+    face_texel_corners(mesh, f, image, corners);  // the same frame as `frame`
+    if (corners_inside(image, frame, corners, size)) {
       // An encoded face inside the image: the walk's points and sums, in its order, with the
       // taps four points at a time (InsideTaps4: the inside kernels and decode_encoded_x4, the
       // same tap values), each point's sums added once its four are tapped: the same values.

@@ -24,8 +24,6 @@ void point_taps(const Mesh& mesh, const MeshColors& colors, const Image* images,
   const Image& image = images[mesh.face_image[f]];
   glm::vec2 c[4];
   const TexelFrame frame = face_texel_corners(mesh, f, image, c);
-  glm::vec2 lo = c[0], hi = c[0];
-  for (uint32_t k = 1; k < size; ++k) lo = glm::min(lo, c[k]), hi = glm::max(hi, c[k]);
   const float invS = 1.0f / float(S);
   // The lattice walk, with the tap chosen once per face (no wrap tests inside the image).
   // decode: a normal map's taps are decoded in the face's tangent frame at their face coordinates;
@@ -64,7 +62,7 @@ void point_taps(const Mesh& mesh, const MeshColors& colors, const Image* images,
   auto general = [&](float x, float y, float* out) { fetch_bilinear(image, frame, x, y, out); };
   if (image.normal_map == NormalMap::Tangent) {
     walk(general, TangentDecode{face_tangent_frame(mesh, f)});
-  } else if (face_inside(image, frame, lo.x, lo.y, hi.x, hi.y)) {
+  } else if (corners_inside(image, frame, c, size)) {
     const int64_t origin = frame.y0 * image.width + frame.x0;
     if (size == 3) {
       // A triangle four taps at a time (fetch_inside_x4, with the indices in lanes where the

@@ -115,6 +115,14 @@ inline bool face_inside(const Image& im, const TexelFrame& frame, float lo_x, fl
          double(hi_y) + double(frame.y0) <= im.height - 1 - margin;
 }
 
+// face_inside for a face whose corners in `frame` are c[0 .. size) (face_texel_corners): their
+// bounding box, taken corner by corner from c[0].
+inline bool corners_inside(const Image& im, const TexelFrame& frame, const glm::vec2* c, uint32_t size) {
+  glm::vec2 lo = c[0], hi = c[0];
+  for (uint32_t k = 1; k < size; ++k) lo = glm::min(lo, c[k]), hi = glm::max(hi, c[k]);
+  return face_inside(im, frame, lo.x, lo.y, hi.x, hi.y);
+}
+
 // The texels a Linear image's taps interpolate: the encoded copy of a FilterSpace::Encoded image
 // (each tap then decoded: decode_encoded), else the linear texels.
 inline const float* tap_texels(const Image& im) { return filters_encoded(im) ? im.encoded : im.texels; }
