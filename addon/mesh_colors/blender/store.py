@@ -58,11 +58,12 @@ def linear_colorspace_name():
 # add-on's preview reads it; packing it again from the stored samples is what export does anyway.
 # The samples image was another 237 MB (97 of 326 MB at auto): the same numbers as level 0's
 # sample texels, which sample_texels finds again from the layout alone (store() checks that they
-# give back every sample bit for bit before it leaves the samples image out; the core's
-# sample_texels took 0.6 s on this scan at auto where the pack of index codes took 5.8-7.4). Measured, same
-# scan at auto, this code with and without (load 1.4): .blend 99.0 MB against 195.7 MB, store
-# 5.9 s against 2.9 s (the index pack and the check), export 5.8 s against 7.7 s (noise: the texels
-# are remembered from the store; a new session packs them again, +3 to +7 s at density, loaded).
+# give back every sample bit for bit before it leaves the samples image out). Measured, same
+# scan at auto, with and without it, when sample_texels still packed index codes (load 1.4):
+# .blend 99.0 MB against 195.7 MB, store 5.9 s against 2.9 s (the index pack and the check),
+# export 5.8 s against 7.7 s. The core's sample_texels (layout only) now takes 0.07-0.16 s on
+# this scan where the index codes took 5.8-7.4 s: store 1.69 s in all (texels 0.25, check 0.30,
+# the EXR 1.14; bench/output_size.py, quiet machine).
 SAMPLES_IN_LEVEL0 = True  # False: always store the samples image (tests compare both ways)
 
 
