@@ -5,6 +5,7 @@
 
 #include "meshcolors/meshcolors.h"
 #include "srgb.h"
+#include "srgb_decode.h"
 
 namespace meshcolors {
 

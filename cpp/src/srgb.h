@@ -9,6 +9,8 @@
 
 namespace meshcolors {
 
+// The exact curves (std::pow): the image loaders' tables and conversions. The encoded taps'
+// decode, one per tap, is srgb_decode.h's table instead.
 inline float srgb_to_linear(float v) {
   return v <= 0.04045f ? v / 12.92f : std::pow((v + 0.055f) / 1.055f, 2.4f);
 }
@@ -17,19 +19,7 @@ inline float linear_to_srgb(float v) {
   return v <= 0.0031308f ? v * 12.92f : 1.055f * std::pow(v, 1.0f / 2.4f) - 0.055f;
 }
 
-// Premultiplied sRGB codes (a tap of Image::encoded) back to linear light, premultiplied: what
-// fetch_filtered does to each tap of a FilterSpace::Encoded image (and the inside kernels too,
-// texel_fetch.h, so their taps stay bit-identical to it).
-inline void decode_encoded(float v[4]) {
-  const float a = v[3];
-  if (!(a > 0)) {
-    v[0] = v[1] = v[2] = 0;
-    return;
-  }
-  for (int c = 0; c < 3; ++c) v[c] = srgb_to_linear(std::max(v[c] / a, 0.0f)) * a;
-}
-
-// Whether taps of `im` interpolate its encoded copy (then decode_encoded each tap).
+// Whether taps of `im` interpolate its encoded copy (then decode_encoded each tap, srgb_decode.h).
 inline bool filters_encoded(const Image& im) {
   return im.filter_space == FilterSpace::Encoded && im.encoded != nullptr;
 }

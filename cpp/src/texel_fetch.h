@@ -10,12 +10,11 @@
 #include <cstring>
 
 #include <glm/glm.hpp>
-#if defined(__SSE__)
-#include <xmmintrin.h>
-#endif
 
 #include "meshcolors/meshcolors.h"
+#include "simd4.h"
 #include "srgb.h"
+#include "srgb_decode.h"
 
 namespace meshcolors {
 
@@ -127,22 +126,6 @@ inline bool corners_inside(const Image& im, const TexelFrame& frame, const glm::
 // (each tap then decoded: decode_encoded), else the linear texels.
 inline const float* tap_texels(const Image& im) { return filters_encoded(im) ? im.encoded : im.texels; }
 
-// Four channels as one value: GCC/Clang vector extensions (SSE registers on x86-64, NEON on
-// arm64). The kernels below were scalar and spilled without them (189 instructions per
-// quadrature point on spot; see bench/kernels.py). Element-wise IEEE float, no contraction
-// without an FMA target, so the results equal the scalar formulas.
-#if defined(__GNUC__)
-typedef float f4 __attribute__((vector_size(16)));
-#else
-#error "meshcolors' kernels use GCC/Clang vector extensions (texel_fetch.h)"
-#endif
-inline f4 load4(const float* p) {
-  f4 v;
-  std::memcpy(&v, p, sizeof v);
-  return v;
-}
-inline void store4(float* p, f4 v) { std::memcpy(p, &v, sizeof v); }
-
 // fetch_bilinear for a face that face_inside accepted: no clamp, wrap or filter test per tap.
 // `origin` is the texel index of the frame's origin, frame.y0 * width + frame.x0 (the taps'
 // texel indices are origin + iy * width + ix, all inside the image). Same values as
@@ -161,8 +144,6 @@ inline f4 fetch_inside4(const float* texels, int64_t width, int64_t origin, floa
 inline void fetch_inside(const float* texels, int64_t width, int64_t origin, float lx, float ly, float* out) {
   store4(out, fetch_inside4(texels, width, origin, lx, ly));
 }
-
-typedef int i4 __attribute__((vector_size(16)));
 
 // Four fetch_inside4 taps at once, at (X[k], Y[k]), into out[k]: the floors, fractions and
 // texel indices of the four points computed in vector lanes (cvttps2dq and friends) instead of
@@ -187,8 +168,6 @@ inline void fetch_inside_x4(const float* texels, int64_t width, int64_t origin, 
   }
 }
 
-typedef unsigned u4 __attribute__((vector_size(16)));
-
 // Whether fetch_inside_x4_small may tap `im`: every float index of its texels (4 per texel) fits
 // in int32, so the taps' indices are computed in vector lanes.
 inline bool small_texels(const Image& im) { return 4.0 * double(im.width) * double(im.height) < 2147483648.0; }
@@ -212,55 +191,6 @@ inline void fetch_inside_x4_small(const float* texels, int32_t width4, int32_t o
     const f4 top = A + fx * (B - A), bottom = C + fx * (D - C);
     out[k] = top + fy * (bottom - top);
   }
-}
-
-// decode_encoded on a tap held in a vector (alpha in lane 3, kept): the same operations per
-// channel (the division by alpha, the max with 0, srgb_to_linear's branch and formulas lane for
-// lane, std::pow per channel that needs it, the product with alpha), so the same values.
-inline f4 decode_encoded4(f4 v) {
-  const float a = v[3];
-  if (!(a > 0)) return f4{0, 0, 0, a};
-  const f4 zero = {0, 0, 0, 0};
-  f4 x = v / a;
-  x = x < zero ? zero : x;  // std::max(x, 0.0f), -0 and NaN included
-  const f4 lin = x / 12.92f, y = (x + 0.055f) / 1.055f;
-  f4 r = v;
-  for (int c = 0; c < 3; ++c) r[c] = (x[c] <= 0.04045f ? lin[c] : std::pow(y[c], 2.4f)) * a;
-  return r;
-}
-
-// decode_encoded4 on four taps at once: the taps transposed to channel vectors, so each
-// channel's division, max, branch values and product take one vector instruction for the four
-// taps, std::pow called only for the lanes that need it; lane for lane the same operations as
-// decode_encoded, so the same values.
-inline void decode_encoded_x4(f4 v[4]) {
-  f4 R = v[0], G = v[1], B = v[2], A = v[3];
-#if defined(__SSE__)
-  _MM_TRANSPOSE4_PS(R, G, B, A);
-#else
-  R = f4{v[0][0], v[1][0], v[2][0], v[3][0]}, G = f4{v[0][1], v[1][1], v[2][1], v[3][1]};
-  B = f4{v[0][2], v[1][2], v[2][2], v[3][2]}, A = f4{v[0][3], v[1][3], v[2][3], v[3][3]};
-#endif
-  const f4 zero = {0, 0, 0, 0};
-  const i4 live = A > zero;  // !(a > 0): the colour is 0 (NaN alpha included)
-  f4 C[3] = {R, G, B};
-  for (int c = 0; c < 3; ++c) {
-    f4 x = C[c] / A;
-    x = x < zero ? zero : x;  // std::max(x, 0.0f)
-    const f4 y = (x + 0.055f) / 1.055f;
-    f4 p = x / 12.92f;
-    const i4 pw = live & ~(x <= 0.04045f);
-    for (int k = 0; k < 4; ++k)
-      if (pw[k]) p[k] = std::pow(y[k], 2.4f);
-    C[c] = live ? p * A : zero;
-  }
-  R = C[0], G = C[1], B = C[2];
-#if defined(__SSE__)
-  _MM_TRANSPOSE4_PS(R, G, B, A);
-  v[0] = R, v[1] = G, v[2] = B, v[3] = A;
-#else
-  for (int k = 0; k < 4; ++k) v[k] = f4{R[k], G[k], B[k], A[k]};
-#endif
 }
 
 // Four inside taps in one face's window (texels at `origin` of image `im`, which face_inside
