@@ -1,6 +1,9 @@
 // Internal: the encoded taps' decode (FilterSpace::Encoded, the add-on's path for 8-bit sRGB
 // images): premultiplied sRGB codes back to linear light through a table, not std::pow per
-// channel (glibc's powf was 52% of the encoded point call on spot; issue 13).
+// channel (glibc's powf was 52% of the encoded point call on spot; issue 13). Callgrind, spot at
+// density, 1 thread, bench/kernels.py --filter-space encoded: point 1,023.5M -> 323.6M
+// instructions, area 4,660.5M -> 2,721.7M (the encoded area walk itself is ~2,400M: with the
+// decode made free it took 2,404.5M); colors within 4.8e-7 of the std::pow decode's.
 #pragma once
 
 #include <cmath>
@@ -50,7 +53,7 @@ __attribute__((noinline, cold)) inline f4 srgb_to_linear_lanes(f4 x, f4 r, i4 ma
 // The interval's fraction is x * 4080 - i exactly: x = xh + xl with xh x's 16 leading significant
 // bits, so xh * 4080 (16 + 8 bits), xl * 4080 and xh * 4080 - i are exact floats and the sum is
 // rounded once. The rounded product's own fraction (x * 4080 near 4080 keeps 12 fraction bits)
-// was off by up to 2.4e-4 of an interval: 1.4e-7 of error near 1, twice this.
+// is off by up to 2.4e-4 of an interval: with it the max abs error was 1.4e-7 (measured).
 // Measured against the curve in double at x (test SrgbDecode.MatchesCurve: 10M stratified x in
 // [0, 1], every k / 255, every node, 3 float neighbours of each): max abs error 8.0e-8 (the
 // node's rounding, 3e-8, the sum's, 3e-8, and the interpolation's h^2/8 f'' = 2.3e-8 near 1);
