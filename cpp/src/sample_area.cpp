@@ -47,7 +47,9 @@ struct Scratch {
 // (face_inside): the same points, weights and sums as for_each_quadrature_point's triangle walk
 // with fetch_bilinear, in a straight loop per cell (the three slots' values and sums held in
 // locals, each cell's sums added to its slots once). num and den are overwritten (no zero fill
-// needed before). Returns false, doing nothing, for a face that is not inside.
+// needed before). Returns false, doing nothing, for a face that is not inside. Encoded: the taps
+// of an image that filters_encoded (InsideTaps4<true>: its encoded copy, each tap decoded).
+template <bool Encoded>
 bool residual_triangle_inside(const Mesh& mesh, size_t f, uint32_t S, const Image& image, const SampleOptions& options,
                               const TexelFrame& frame, const std::vector<QuadPoint>& rule, const float* base,
                               float* num, float* den, double weight_scale) {
@@ -90,7 +92,7 @@ bool residual_triangle_inside(const Mesh& mesh, size_t f, uint32_t S, const Imag
     // the indices in lanes this now beats the scalar taps), then consumed cell by cell as before:
     // with d1..d3, the branch-free full groups and row 0 apart, the area call on spot at density,
     // 1 thread, went 868.3 M -> 682.0 M instructions (bench/kernels.py; with the point changes).
-    const InsideTaps4 x4(image, origin);
+    const InsideTaps4<Encoded> x4(image, origin);
     const f4 lane = {0, 1, 2, 3};
     // Row j of cells; row 0 (its B slots written, not added to) as its own instance, so the
     // per-cell stores carry no branch on it.
@@ -167,7 +169,7 @@ bool residual_triangle_inside(const Mesh& mesh, size_t f, uint32_t S, const Imag
   // (+33 M instructions on spot at density).
   auto multi = [&]() __attribute__((noinline)) {
     std::fill(num, num + 4 * slot_count(3, S), 0.0f);
-    const InsideTaps4 x4(image, origin);
+    const InsideTaps4<Encoded> x4(image, origin);
     std::fill(den, den + slot_count(3, S), 0.0f);
     const size_t Q4 = (Q + 3) / 4 * 4;
     // What depends on the rule alone (hat values, positions) is kept per thread and rule (cell_rule
@@ -313,11 +315,16 @@ void integrate_face(const Mesh& mesh, size_t f, uint32_t S, const Image& image, 
   const QuadratureRule rule = face_rule(mesh, f, S, image, options, base == nullptr);
   const float* t0 = mesh.uv(mesh.corner(f, 0));
   const TexelFrame frame = texel_frame(image, t0[0], t0[1]);
-  // (The triangle fast path taps ordinary images only: a normal map's taps are decoded below.
-  // Nor encoded ones: its sums are rounded otherwise than the walk's below, and an encoded
-  // image's area colors stay bit-identical to the walk's.)
-  if (size == 3 && base && image.normal_map == NormalMap::None && !filters_encoded(image) &&
-      residual_triangle_inside(mesh, f, S, image, options, frame, *rule.points, base, num, den, weight_scale))
+  // (The triangle fast path taps ordinary and encoded images: a normal map's taps are decoded
+  // below. Its per-cell sums round otherwise than the walk's: encoded colors within 1.4e-6 (area)
+  // and 2.2e-6 (fit) of 05e01a9's on spot, blub and blub-quad, the texture RMSE the same to 6
+  // digits and the sample counts unchanged, for spot's encoded area at density 2,721.7M ->
+  // 1,137.6M instructions, 1 thread, bench/kernels.py --filter-space encoded.)
+  if (size == 3 && base && image.normal_map == NormalMap::None &&
+      (filters_encoded(image)
+           ? residual_triangle_inside<true>(mesh, f, S, image, options, frame, *rule.points, base, num, den, weight_scale)
+           : residual_triangle_inside<false>(mesh, f, S, image, options, frame, *rule.points, base, num, den,
+                                             weight_scale)))
     return;
   std::fill(num, num + 4 * n_slots, 0.0f);
   std::fill(den, den + n_slots, 0.0f);
@@ -339,9 +346,10 @@ void integrate_face(const Mesh& mesh, size_t f, uint32_t S, const Image& image, 
     glm::vec2 corners[4];
     face_texel_corners(mesh, f, image, corners);  // the same frame as `frame`
     if (corners_inside(image, frame, corners, size)) {
-      // An encoded face inside the image: the walk's points and sums, in its order, with the
-      // taps four points at a time (InsideTaps4: the inside kernels and decode_encoded_x4, the
-      // same tap values), each point's sums added once its four are tapped: the same values.
+      // An encoded quad (or a triangle without a base) inside the image: the walk's points and
+      // sums, in its order, with the taps four points at a time (InsideTaps4: the inside
+      // kernels and decode_encoded_x4, the same tap values), each point's sums added once its
+      // four are tapped: the same values.
       const InsideTaps4<true> x4(image, frame.y0 * image.width + frame.x0);
       struct Pending {
         uint64_t slots[4];

@@ -2,8 +2,9 @@
 // images): premultiplied sRGB codes back to linear light through a table, not std::pow per
 // channel (glibc's powf was 52% of the encoded point call on spot; issue 13). Callgrind, spot at
 // density, 1 thread, bench/kernels.py --filter-space encoded: point 1,023.5M -> 323.6M
-// instructions, area 4,660.5M -> 2,721.7M (the encoded area walk itself is ~2,400M: with the
-// decode made free it took 2,404.5M); colors within 4.8e-7 of the std::pow decode's.
+// instructions, area 4,660.5M -> 2,721.7M (the encoded area walk itself was ~2,400M: with the
+// decode made free it took 2,404.5M; since then triangles take residual_triangle_inside, area
+// 1,137.6M); colors within 4.8e-7 of the std::pow decode's.
 #pragma once
 
 #include <cmath>

@@ -133,7 +133,9 @@ TEST(Image, EncodedInsideTapsEqualFetchFiltered) {
 TEST(Image, EncodedSamplerFastPathEqualsGeneralPath) {
   // A triangle and a quad inside an encoded image (the samplers' inside kernels), against the
   // same faces one image width to the right (Repeat: the same texels through the general taps,
-  // the same local coordinates: UVs in 64ths). Point, area and fit colors bit for bit.
+  // the same local coordinates: UVs in 64ths). Point colors bit for bit. Area and fit: the
+  // triangle's residual integrals take residual_triangle_inside (as on linear images), whose
+  // per-cell sums round otherwise than the general walk's: within 1e-6 (measured here: area 2.5e-7, fit 4.9e-7).
   const float pos[15] = {0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0, 2, 0.5f, 0};
   const uint32_t sizes[2] = {4, 3}, cv[7] = {0, 1, 2, 3, 1, 4, 2};
   const float uv[14] = {5 / 64.f, 6 / 64.f, 40 / 64.f, 3 / 64.f, 43 / 64.f, 37 / 64.f, 7 / 64.f, 41 / 64.f,
@@ -154,8 +156,13 @@ TEST(Image, EncodedSamplerFastPathEqualsGeneralPath) {
       o.method = method, o.policy = Policy::Fixed, o.fixed_r = r;
       const MeshColors a = sample(inside, &im, 1, o), b = sample(across, &im, 1, o);
       ASSERT_EQ(a.colors.size(), b.colors.size());
-      EXPECT_EQ(std::memcmp(a.colors.data(), b.colors.data(), a.colors.size() * sizeof(float)), 0)
-          << "method " << int(method) << ", r = " << r;
+      if (method == Method::Point) {
+        EXPECT_EQ(std::memcmp(a.colors.data(), b.colors.data(), a.colors.size() * sizeof(float)), 0) << "r = " << r;
+        continue;
+      }
+      float worst = 0;
+      for (size_t i = 0; i < a.colors.size(); ++i) worst = std::max(worst, std::fabs(a.colors[i] - b.colors[i]));
+      EXPECT_LE(worst, 1e-6f) << "method " << int(method) << ", r = " << r;
     }
 }
 
