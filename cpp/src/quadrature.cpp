@@ -1,5 +1,9 @@
 #include "quadrature.h"
 
+#include <vector>
+
+#include "parallel.h"
+
 namespace meshcolors {
 
 const std::vector<QuadPoint>& cell_rule(uint32_t size, int n, bool exact_quadratic) {
@@ -104,10 +108,22 @@ double face_weight_scale(const Mesh& mesh, size_t f, const Image& image, Weighti
   return std::ldexp(1.0, 64 - std::ilogb(largest) - 1);
 }
 
-double weight_scale(const Mesh& mesh, const Image* images, Weighting weighting) {
+// A minimum over fixed chunks, taken in chunk order: every face's value is a positive power of
+// two, so the result is the serial loop's whatever the threads. Serial, it was 35 M of the 105 M
+// instructions sample()'s set-up ran on one thread on a quarter of bench/scale.py's 1M-triangle
+// grid (callgrind, outside parallel_for).
+double weight_scale(const Mesh& mesh, const Image* images, Weighting weighting, int threads) {
+  constexpr size_t kGrain = 4096;
+  const size_t F = mesh.face_count();
+  std::vector<double> chunk((F + kGrain - 1) / kGrain, 1.0);
+  parallel_for(F, kGrain, threads, [&](size_t begin, size_t end) {
+    double scale = 1.0;
+    for (size_t f = begin; f < end; ++f)
+      scale = std::min(scale, face_weight_scale(mesh, f, images[mesh.face_image[f]], weighting));
+    chunk[begin / kGrain] = scale;
+  });
   double scale = 1.0;
-  for (size_t f = 0; f < mesh.face_count(); ++f)
-    scale = std::min(scale, face_weight_scale(mesh, f, images[mesh.face_image[f]], weighting));
+  for (const double s : chunk) scale = std::min(scale, s);
   return scale;
 }
 

@@ -50,8 +50,9 @@ double area_element(const Mesh& mesh, size_t f, double x, double y, Weighting we
 // The power of two every quadrature weight of a call is multiplied by: 1 unless the largest area
 // element of any face passes 2^64 (UV extents of about 2^32 texels or more, 3D areas past 1e19),
 // then small enough that weights and their sums stay far from float overflow (3.4e38). Ratios of
-// weights, all that area and fit depend on, are unchanged (a power of two is exact).
-double weight_scale(const Mesh& mesh, const Image* images, Weighting weighting);
+// weights, all that area and fit depend on, are unchanged (a power of two is exact). Computed on
+// `threads` threads (SampleOptions::threads); the result does not depend on them (a minimum).
+double weight_scale(const Mesh& mesh, const Image* images, Weighting weighting, int threads = 1);
 // The same for face f alone (the error-target estimate works face by face).
 double face_weight_scale(const Mesh& mesh, size_t f, const Image& image, Weighting weighting);
 

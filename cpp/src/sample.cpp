@@ -57,7 +57,7 @@ MeshColors run(const Mesh& mesh, const Image* images, size_t image_count, const 
   progress.check();
   MeshColors colors = allocate_colors(mesh, face_r, options.max_bytes, options.threads);
   SampleContext ctx{mesh, images, options, colors, slot_offsets(mesh, colors), {}, progress, options.threads};
-  ctx.weight_scale = weight_scale(mesh, images, options.weighting);
+  ctx.weight_scale = weight_scale(mesh, images, options.weighting, options.threads);
   // Point, area and fit work on compact boundary slots (boundary_slots.cpp); the full slot
   // arrays' gather map is built for the method that still uses it.
   if (options.method == Method::Average)

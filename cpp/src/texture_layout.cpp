@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <string>
 #include <utility>
 
@@ -330,40 +331,50 @@ struct Layout {
 Layout make_blocks(const Mesh& mesh, const std::vector<uint8_t>& layout_r, const TextureOptions& o) {
   const size_t F = mesh.face_count();
   Layout lay;
-  // Dual graph over triangles, straight into CSR (count, fill, then each row sorted and
-  // deduplicated in place): per-face vectors were 1M allocations at 1M triangles.
+  // Dual graph over triangles in CSR: row f holds, sorted and without repeats, the faces that
+  // share a manifold edge with f and can pair with it. Manifold edges only: a shared diagonal
+  // filters bilinearly (not linearly) between the two faces' inner corners, so a third face on a
+  // non-manifold edge would see a seam. A row depends on its face alone, so the rows are counted
+  // and then written by parallel loops over fixed chunks (the same CSR as the serial pass over
+  // the edges it replaces: on a quarter of bench/scale.py's 1M-triangle grid that pass and its
+  // per-row sorts were ~60 M of make_blocks' 172 M instructions, all on one thread).
   auto pairable = [&](uint32_t f, uint32_t g) {
     return f != g && mesh.face_size(f) == 3 && mesh.face_size(g) == 3 && layout_r[f] == layout_r[g];
   };
-  // Manifold edges only: a shared diagonal filters bilinearly (not linearly) between the two
-  // faces' inner corners, so a third face on a non-manifold edge would see a seam.
-  auto for_each_pair = [&](auto&& emit) {
-    for (size_t e = 0; e < mesh.edge_count(); ++e) {
-      const uint32_t b = mesh.edge_side_first[e];
+  // Row f into out[0..n) (n returned): at most one neighbour per corner of a triangle.
+  auto row = [&](uint32_t f, uint32_t out[4]) {
+    uint32_t n = 0;
+    if (mesh.face_size(f) != 3) return n;
+    for (uint32_t c = mesh.face_first[f]; c < mesh.face_first[f + 1]; ++c) {
+      const uint32_t e = mesh.face_edges[c], b = mesh.edge_side_first[e];
       if (mesh.edge_side_first[e + 1] - b != 2) continue;
-      const uint32_t f = mesh.edge_sides[b] / 4, g = mesh.edge_sides[b + 1] / 4;
-      if (pairable(f, g)) emit(f, g);
+      const uint32_t g0 = mesh.edge_sides[b] / 4, g1 = mesh.edge_sides[b + 1] / 4;
+      if (g0 == g1) continue;  // both sides on f
+      const uint32_t g = g0 == f ? g1 : g0;
+      if (!pairable(f, g)) continue;
+      uint32_t k = n++;  // insertion: the row stays sorted
+      for (; k > 0 && out[k - 1] > g; --k) out[k] = out[k - 1];
+      out[k] = g;
     }
+    return uint32_t(std::unique(out, out + n) - out);
   };
+  constexpr size_t kRowGrain = 4096;
   std::vector<uint32_t> first(F + 1, 0), adj;
-  for_each_pair([&](uint32_t f, uint32_t g) { ++first[f + 1], ++first[g + 1]; });
+  std::unique_ptr<uint32_t[]> rows(new uint32_t[3 * F]);  // row f at 3 f (no fill: only n are read)
+  parallel_for(F, kRowGrain, o.threads, [&](size_t begin, size_t end) {
+    uint32_t out[4];
+    for (size_t f = begin; f < end; ++f) {
+      const uint32_t n = row(uint32_t(f), out);
+      std::copy(out, out + n, &rows[3 * f]);
+      first[f + 1] = n;
+    }
+  });
   for (size_t f = 0; f < F; ++f) first[f + 1] += first[f];
   adj.resize(first[F]);
-  {
-    std::vector<uint32_t> fill(first.begin(), first.end() - 1);
-    for_each_pair([&](uint32_t f, uint32_t g) { adj[fill[f]++] = g, adj[fill[g]++] = f; });
-    uint32_t out = 0;
-    for (size_t f = 0; f < F; ++f) {
-      const auto b = adj.begin() + first[f], e = adj.begin() + first[f + 1];
-      std::sort(b, e);
-      const uint32_t n = uint32_t(std::unique(b, e) - b);
-      for (uint32_t k = 0; k < n; ++k) adj[out + k] = b[k];  // forward, out <= first[f]
-      first[f] = out;
-      out += n;
-    }
-    first[F] = out;
-    adj.resize(out);
-  }
+  parallel_for(F, kRowGrain, o.threads, [&](size_t begin, size_t end) {
+    for (size_t f = begin; f < end; ++f) std::copy(&rows[3 * f], &rows[3 * f] + (first[f + 1] - first[f]), adj.begin() + first[f]);
+  });
+  rows.reset();
   std::vector<int32_t> mate;
   const uint64_t budget = uint64_t(std::max(o.matching_effort, 1)) * (uint64_t(adj.size()) + F + 1);
   lay.matching_maximum = maximum_matching(first, adj, mate, budget);
