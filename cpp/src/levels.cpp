@@ -13,6 +13,9 @@
 #include <cmath>
 #include <cstring>
 #include <string>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 #include "error_measure.h"
 #include "normal_map.h"
@@ -355,11 +358,28 @@ inline f4 clamp01(f4 v) {
   return (f4)bits;
 }
 
+// srgb8_table() as pairs {table[i], table[i + 1] - table[i]} for i = 0..4096 (float, the
+// difference srgb8_lookup computes): one 8-byte load per lane gives both values it reads.
+inline const float* srgb8_pairs() {
+  struct Pairs {
+    alignas(16) float p[2 * 4097];
+    Pairs() {
+      const float* t = srgb8_table();
+      for (int i = 0; i <= 4096; ++i) p[2 * i] = t[i], p[2 * i + 1] = t[i + 1] - t[i];
+    }
+  };
+  static const Pairs pairs;
+  return pairs.p;
+}
+
 // srgb8_lookup(table, std::clamp(v[c], 0, 1)) of lanes c = 0..2 (lane 3: 0), the arithmetic
 // in 4 lanes and only the table reads one by one (the lookups were a fifth of the estimate on a
 // quarter of bench/scale.py's 1M-triangle grid, callgrind; the same operations per lane, so the
-// same values).
-inline f4 srgb8_lookup3(const float* table, f4 v) {
+// same values). `pairs` is srgb8_pairs(): three 8-byte loads and two shuffles instead of six
+// scalar loads inserted lane by lane (those were 1.5 G of the estimate's 15.3 G instructions on
+// bench/scale.py's 1M-triangle grid, 1 thread; the same values: the difference is the same
+// float subtraction, made once).
+inline f4 srgb8_lookup3(const float* pairs, f4 v) {
   typedef int32_t i4 __attribute__((vector_size(16)));
   // No clamp first: the masks give 0 where !(v > 0) (NaN and -0 included) and 255 where v >= 1,
   // what the clamp would have led to (b14est measured the scalar clamp at 18 M instructions of
@@ -368,8 +388,19 @@ inline f4 srgb8_lookup3(const float* table, f4 v) {
   const f4 x = v * 4096.0f;
   // Lanes the table does not serve read entry 0 (the conversion of NaN would be out of range).
   const i4 i = __builtin_convertvector(x, i4) & positive & ~saturated;
-  const f4 lo = {table[i[0]], table[i[1]], table[i[2]], 0}, hi = {table[i[0] + 1], table[i[1] + 1], table[i[2] + 1], 0};
-  const f4 looked = lo + (x - __builtin_convertvector(i, f4)) * (hi - lo);
+  // {lo, delta} of each lane; lane 3 gets 0 in both (as the lane-by-lane version).
+#if defined(__SSE2__)
+  const __m128 p0 = _mm_castpd_ps(_mm_load_sd(reinterpret_cast<const double*>(pairs + 2 * i[0])));
+  const __m128 p1 = _mm_castpd_ps(_mm_load_sd(reinterpret_cast<const double*>(pairs + 2 * i[1])));
+  const __m128 p2 = _mm_castpd_ps(_mm_load_sd(reinterpret_cast<const double*>(pairs + 2 * i[2])));
+  const __m128 t01 = _mm_unpacklo_ps(p0, p1);                              // lo0 lo1 d0 d1
+  const f4 lo = (f4)_mm_shuffle_ps(t01, p2, _MM_SHUFFLE(2, 0, 1, 0));      // lo0 lo1 lo2 0
+  const f4 delta = (f4)_mm_shuffle_ps(t01, p2, _MM_SHUFFLE(3, 1, 3, 2));   // d0 d1 d2 0
+#else
+  const f4 lo = {pairs[2 * i[0]], pairs[2 * i[1]], pairs[2 * i[2]], 0};
+  const f4 delta = {pairs[2 * i[0] + 1], pairs[2 * i[1] + 1], pairs[2 * i[2] + 1], 0};
+#endif
+  const f4 looked = lo + (x - __builtin_convertvector(i, f4)) * delta;
   const f4 full = {255.0f, 255.0f, 255.0f, 255.0f};
   const i4 bits = (((i4)looked & ~saturated) | ((i4)full & saturated)) & positive & i4{-1, -1, -1, 0};
   return (f4)bits;
@@ -377,18 +408,21 @@ inline f4 srgb8_lookup3(const float* table, f4 v) {
 
 // Squared difference summed over RGB between a source texel already on the 8-bit sRGB scale and
 // a linear premultiplied RGBA value (the estimate's version of ErrorSum::add), `table` being
-// srgb8_table(); the three divisions by alpha as one vector division (an opaque value, x / 1 = x
+// srgb8_pairs(); the three divisions by alpha as one vector division (an opaque value, x / 1 = x
 // exactly, skips it).
 inline double srgb_error4(const float* table, const float* source_srgb8, f4 rgba) {
   const float a = rgba[3];
   const f4 straight = a == 1.0f ? rgba : a > 1e-6f ? rgba / a : f4{0, 0, 0, 0};
   const f4 looked = srgb8_lookup3(table, straight);
-  double sum = 0;
-  for (int c = 0; c < 3; ++c) {
-    const double d = double(source_srgb8[c]) - double(looked[c]);
-    sum += d * d;
-  }
-  return sum;
+  // The serial sum ((0 + d0^2) + d1^2) + d2^2 in double, d0 and d1 in two lanes (0 + d0^2 is
+  // d0^2: a square is never -0).
+  typedef double d2 __attribute__((vector_size(16)));
+  typedef float f2 __attribute__((vector_size(8)));
+  const f2 s01 = {source_srgb8[0], source_srgb8[1]}, l01 = {looked[0], looked[1]};
+  const d2 d01 = __builtin_convertvector(s01, d2) - __builtin_convertvector(l01, d2);
+  const d2 q = d01 * d01;
+  const double d = double(source_srgb8[2]) - double(looked[2]);
+  return (q[0] + q[1]) + d * d;
 }
 
 // Working memory of face_curve, reused from face to face by one worker (a fresh vector per face
@@ -410,7 +444,7 @@ struct CurveScratch {
   };
   std::vector<float> pos, lin, srgb;
   std::vector<size_t> at;  // per covered texel centre: its texel's offset in the image
-  std::vector<uint8_t> encoded;  // srgb[3 t ..] computed (on first use: a face that stops at
+  std::vector<uint8_t> encoded;  // srgb[4 t ..] computed (on first use: a face that stops at
                                  // r = 0 reads one point in n / 16 there)
   LevelPlan plan;                // a face of texels' plan of the current level
   SlotMarks plan_marks;
@@ -472,7 +506,7 @@ FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi, do
     pos.push_back(float(x)), pos.push_back(float(y));
     at.push_back((size_t(ty) * image.width + tx) * 4);
   }, kEstimateTexels, kEstimateTexels);
-  const float* table = srgb8_table();
+  const float* table = srgb8_pairs();
   auto texel_error = [normal_map, table](const float* source, f4 rgba) {
     if (!normal_map) return srgb_error4(table, source, rgba);
     float v[4];
@@ -516,19 +550,20 @@ FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi, do
       if (normal_map) decode_tangent_normal(tangents, pos[2 * t], pos[2 * t + 1], v);
     }
   }
-  if (srgb.size() < 3 * n) srgb.resize(3 * n);
+  // Four floats a point (the fourth unused): each written as one vector store.
+  if (srgb.size() < 4 * n) srgb.resize(4 * n);
   sc.encoded.assign(n, 0);
   // Point t's value on the error's scale (the same table as the estimate's values, so flat
   // content estimates exactly 0).
   auto encode = [&](size_t t) {
     const float* v = &lin[4 * t];
-    float* d = &srgb[3 * t];
+    float* d = &srgb[4 * t];
     if (normal_map) {
       to_code8(v, d);
     } else {
       const float a = v[3];
       const f4 looked = srgb8_lookup3(table, a > 1e-6f ? load4(v) / a : f4{0, 0, 0, 0});
-      for (int ch = 0; ch < 3; ++ch) d[ch] = looked[ch];
+      store4(d, looked);
     }
     sc.encoded[t] = 1;
   };
@@ -689,7 +724,7 @@ FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi, do
       const f4 e = interpolate(cell);
       store4(&sc.value[4 * ic], e);
       if (!sc.encoded[cell.t]) encode(cell.t);
-      const float error = float(texel_error(&srgb[3 * cell.t], e));
+      const float error = float(texel_error(&srgb[4 * cell.t], e));
       sc.error[ic] = error;
       sum += error;
     }
@@ -709,7 +744,7 @@ FaceCurve face_curve(const Mesh& mesh, size_t f, const Image* images, int hi, do
             const f4 v = load4(&val[4 * cell.s[mv.corner]]);
             a += cell.w[mv.corner] * ((1 - mv.tt) * v0 + mv.tt * v1 - v);
           }
-          extra += texel_error(&srgb[3 * cell.t], a) - sc.error[m.cell];
+          extra += texel_error(&srgb[4 * cell.t], a) - sc.error[m.cell];
         }
         edge_extra[(size_t(r) * kEdgeLevels + d) * size + k] = std::max(0.0, wr * extra);
       }
