@@ -62,6 +62,17 @@ std::vector<TextureImage> images_from(py::handle obj) {
   return out;
 }
 
+// The 8-bit images of a texture's levels (texture_u8_levels), with the texture they belong to.
+struct PyTextureU8 {
+  std::shared_ptr<PyTexture> texture;
+  std::vector<ImageU8> levels;
+};
+
+// The levels an 8-bit image of the container holds (Base: level 0; Chain: the chain's).
+int u8_levels_needed(const PyTexture& p, TextureContainer c) {
+  return c == TextureContainer::Base ? 1 : c == TextureContainer::Chain ? p.tex.chain_level_count : p.tex.level_count;
+}
+
 std::vector<TextureImage> container_images(const PyTexture& p, TextureContainer c, bool u8) {
   if (u8) return texture_images_u8(p.tex, c);
   return c == TextureContainer::Chain ? p.tex.levels : texture_images(p.tex, c);
@@ -166,6 +177,11 @@ void bind_texture(py::module_& m) {
       .def("seam_error", [](const PyTexture& p, int level, const std::string& container, py::object images, bool u8,
                             int points, bool srgb, int threads) {
         const TextureContainer c = parse_container(container);
+        if (images.is_none() && u8 && srgb) {  // the 8-bit images' texels decoded where the filter reads them
+          py::gil_scoped_release release;
+          const std::vector<ImageU8> levels = texture_u8_levels(p.tex, threads, u8_levels_needed(p, c));
+          return texture_seam_error_u8(p.mesh->mesh, p.tex, levels, c, level, points, threads);
+        }
         std::vector<TextureImage> set = images.is_none() ? container_images(p, c, u8) : images_from(images);
         py::gil_scoped_release release;
         return texture_seam_error(p.mesh->mesh, p.tex, set.data(), set.size(), c, level, points, threads, srgb);
@@ -175,6 +191,15 @@ void bind_texture(py::module_& m) {
         py::gil_scoped_release release;
         write_texture_png(path, p.tex, parse_container(container));
       }, py::arg("path"), py::arg("container") = "base")
+      .def("eight_bit", [](std::shared_ptr<PyTexture> p, int threads) {
+        auto out = std::make_shared<PyTextureU8>();
+        out->texture = p;
+        {
+          py::gil_scoped_release release;
+          out->levels = texture_u8_levels(p->tex, threads);
+        }
+        return out;
+      }, py::arg("threads") = 0)
       .def("write_exr", [](const PyTexture& p, const std::string& path) {
         py::gil_scoped_release release;
         write_texture_exr(path, p.tex);
@@ -183,6 +208,26 @@ void bind_texture(py::module_& m) {
         py::gil_scoped_release release;
         write_texture_tiff(path, p.tex);
       }, py::arg("path"));
+
+  py::class_<PyTextureU8, std::shared_ptr<PyTextureU8>>(m, "_MCT8", "8-bit images of a compiled mesh color texture; see meshcolors.MCT8.")
+      .def("u8", [](const PyTextureU8& p, const std::string& container, int level) {
+        int w = 0, h = 0;
+        std::vector<uint8_t> px;
+        {
+          py::gil_scoped_release release;
+          px = texture_u8(p.texture->tex, p.levels, parse_container(container), level, &w, &h);
+        }
+        return copy_array(px.data(), {h, w, 4});
+      }, py::arg("container"), py::arg("level") = 0)
+      .def("seam_error", [](const PyTextureU8& p, int level, const std::string& container, int points, int threads) {
+        const TextureContainer c = parse_container(container);
+        py::gil_scoped_release release;
+        return texture_seam_error_u8(p.texture->mesh->mesh, p.texture->tex, p.levels, c, level, points, threads);
+      }, py::arg("level"), py::arg("container") = "chain", py::arg("points_per_segment") = 4, py::arg("threads") = 0)
+      .def("write_png", [](const PyTextureU8& p, const std::string& path, const std::string& container) {
+        py::gil_scoped_release release;
+        write_texture_png(path, p.texture->tex, p.levels, parse_container(container));
+      }, py::arg("path"), py::arg("container") = "base");
 
   m.def("_pack", [](std::shared_ptr<PyMesh> mesh, std::shared_ptr<PyColors> colors, const TextureOptions& options,
                     py::object progress) {

@@ -2,7 +2,10 @@
 // fixed bands of rows (the build with OpenImageIO, where zlib is there already).
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
+#include <functional>
+#include <utility>
 #include <vector>
 
 namespace meshcolors {
@@ -20,5 +23,19 @@ namespace meshcolors {
 // the 8-bit conversion, both threads: 0.80 s with zlib, 0.47 s now (of which the deflate is a
 // small part: copies, page faults, the checksums), 40.89 -> 40.74 MB.
 std::vector<unsigned char> encode_png_rgba8(const uint8_t* rgba, int width, int height, int threads);
+
+// A file's bytes as pieces in order (`bytes` holds what they point into).
+struct FileBytes {
+  std::vector<std::vector<unsigned char>> bytes;
+  std::vector<std::pair<const unsigned char*, size_t>> pieces;
+  size_t size() const;
+};
+// Row y (from the top) of an image, width * 4 bytes: a pointer to it, or `scratch` (width * 4
+// bytes) filled with it and returned. Called from several threads at once.
+using PngRows = std::function<const uint8_t*(int y, uint8_t* scratch)>;
+// encode_png_rgba8's bytes, the rows read from `rows` as each band is deflated, as pieces: the
+// bands' deflate streams are not joined into one buffer (they were copied twice, and the whole
+// file a third time, on the 4096^2 scan's 135 MB of PNGs: fresh pages, issue 13 goal 7).
+FileBytes encode_png_rows(int width, int height, int threads, const PngRows& rows);
 
 }  // namespace meshcolors

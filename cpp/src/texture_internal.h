@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <functional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "lattice.h"
@@ -87,12 +88,34 @@ inline void texel_value(const TexelRef& r, const float* samples, float out[4]) {
     for (int c = 0; c < 4; ++c) out[c] += r.weight[k] * samples[4 * r.index[k] + c];
 }
 
+// decode_u8()'s linear premultiplied value of one 8-bit sRGB straight-alpha texel (4 bytes).
+void decode_u8_texel(const uint8_t* rgba, float out[4]);
+
+// One image of a container as rows of the levels' 8-bit images (texture_u8_levels()): each level
+// at its place, zero texels elsewhere, the bytes texture_u8() gives. Throws Error when `levels`
+// (the ones the image holds) do not match the texture's level sizes.
+struct U8Frame {
+  struct Piece {
+    const ImageU8* img;
+    int x, top;  // its first column, and its first row counted from the top of the frame
+  };
+  int width = 0, height = 0;
+  std::vector<Piece> pieces;
+  U8Frame(const MeshColorTexture& t, const std::vector<ImageU8>& levels, TextureContainer container, int level,
+          bool padded);
+  // Row y (from the top), width * 4 bytes: in place where one level spans the whole row, else
+  // composed into `scratch` (width * 4 bytes) and that returned.
+  const uint8_t* row(int y, uint8_t* scratch) const;
+};
+
 // texture_fill.cpp: fills t.levels, t.level_colors, t.extras, t.interps, t.level_samples from
 // the level-0 colors (adjusted when asked) once the layout is in place.
 // Files: `bytes` written to `path` through a temporary file next to it (every write() and the
 // close() checked, then renamed over `path`), so a full disk or any I/O error is an IOError and
 // leaves neither a truncated `path` nor the temporary behind.
 void write_file(const std::string& path, const unsigned char* bytes, size_t size);
+// The same for a file given as pieces (written in order, none joined).
+void write_file(const std::string& path, const std::vector<std::pair<const unsigned char*, size_t>>& pieces);
 // Testing only: the next writes fail with ENOSPC once this many bytes of a file are written
 // (-1: off, the default). Lets the tests fill the disk without a small filesystem.
 void set_write_fault_for_testing(long long bytes);

@@ -33,85 +33,6 @@ namespace meshcolors {
 
 namespace {
 
-// The definition: 8-bit code of a linear value (color: through the sRGB curve).
-uint8_t encode_channel_exact(float v, bool color) {
-  v = std::clamp(v, 0.0f, 1.0f);
-  if (color) v = linear_to_srgb(v);
-  return uint8_t(std::lround(std::clamp(v, 0.0f, 1.0f) * 255.0f));
-}
-
-// encode_channel_exact by table, for the tens of millions of texels of an export (a powf per
-// channel made texture_u8 most of a 4096^2 scan's export, issue 13): begin[k] is the smallest
-// float whose color code is k, found by bisection on the float's bits; bucket[i] is the code of
-// the smallest float whose bits >> 15 are i (v in [0, 1]: 8 mantissa bits, buckets narrower than
-// a code, so the code of v is bucket[i] or a few more, up to the next begin[] above v). The color
-// encoding is monotone in v: checked against encode_channel_exact for every float in [0, 1]
-// (1,065,353,217 values, all equal; the check is in the commit that added the tables).
-// decode[] and linear[] are the decodings of the 256 codes.
-constexpr uint32_t kOneBits = 0x3f800000u, kBucketShift = 15;
-struct SrgbTables {
-  float begin[257];
-  uint8_t bucket[(kOneBits >> kBucketShift) + 1];
-  float decode[256], linear[256];
-  SrgbTables() {
-    begin[0] = 0;
-    begin[256] = std::numeric_limits<float>::infinity();
-    for (int k = 1; k < 256; ++k) {
-      uint32_t lo = 0, hi = kOneBits;  // code(1.0f) = 255 >= k
-      while (lo < hi) {
-        const uint32_t mid = lo + (hi - lo) / 2;
-        float x;
-        std::memcpy(&x, &mid, 4);
-        if (encode_channel_exact(x, true) >= k) hi = mid;
-        else lo = mid + 1;
-      }
-      std::memcpy(&begin[k], &lo, 4);
-    }
-    for (uint32_t i = 0; i <= (kOneBits >> kBucketShift); ++i) {
-      const uint32_t bits = i << kBucketShift;
-      float x;
-      std::memcpy(&x, &bits, 4);
-      bucket[i] = encode_channel_exact(x, true);
-    }
-    for (int q = 0; q < 256; ++q) {
-      linear[q] = float(q) / 255.0f;
-      decode[q] = srgb_to_linear(linear[q]);
-    }
-  }
-};
-const SrgbTables& srgb_tables() {
-  static const SrgbTables t;
-  return t;
-}
-
-uint8_t encode_channel(float v, bool color) {
-  if (!color) return encode_channel_exact(v, false);
-  if (!(v > 0)) return 0;  // NaN and negatives: code 0, as encode_channel_exact
-  if (!(v < 1)) return 255;
-  uint32_t bits;
-  std::memcpy(&bits, &v, 4);
-  const SrgbTables& t = srgb_tables();
-  int k = t.bucket[bits >> kBucketShift];
-  while (t.begin[k + 1] <= v) ++k;
-  return uint8_t(k);
-}
-float decode_channel(uint8_t q, bool color) {
-  return color ? srgb_tables().decode[q] : srgb_tables().linear[q];
-}
-
-// The levels whose extra texels lie in a container image, with their offsets.
-struct Part {
-  int level, ox, oy;
-};
-std::vector<Part> parts(const MeshColorTexture& t, TextureContainer container, int level) {
-  if (container == TextureContainer::Atlas) {
-    std::vector<Part> p;
-    for (int l = 0; l < t.level_count; ++l) p.push_back({l, t.atlas_offset[2 * l], t.atlas_offset[2 * l + 1]});
-    return p;
-  }
-  return {{container == TextureContainer::Base ? 0 : level, 0, 0}};
-}
-
 std::atomic<long long> g_write_fault{-1};
 
 std::string temporary_name(const std::string& path) {
@@ -194,11 +115,26 @@ struct Encoder {
 };
 #endif  // MESHCOLORS_HAVE_OIIO
 
+// The levels' 8-bit images a PNG of the container holds (the base image: level 0 alone), the
+// others left empty.
+std::vector<ImageU8> png_levels(const MeshColorTexture& t, TextureContainer container) {
+  if (container == TextureContainer::Atlas) return texture_u8_levels(t);
+  std::vector<ImageU8> levels(size_t(t.level_count));
+  int w = 0, h = 0;
+  levels[0].rgba = texture_u8(t, TextureContainer::Base, 0, &w, &h);
+  levels[0].width = w, levels[0].height = h;
+  return levels;
+}
+
 }  // namespace
 
 void set_write_fault_for_testing(long long bytes) { g_write_fault.store(bytes); }
 
 void write_file(const std::string& path, const unsigned char* bytes, size_t size) {
+  write_file(path, {{bytes, size}});
+}
+
+void write_file(const std::string& path, const std::vector<std::pair<const unsigned char*, size_t>>& pieces) {
   const std::string tmp = temporary_name(path);
   auto error = [&](int err) { return IOError("cannot write '" + path + "': " + std::strerror(err)); };
   const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
@@ -209,20 +145,24 @@ void write_file(const std::string& path, const unsigned char* bytes, size_t size
     throw error(err);
   };
   const long long fault = g_write_fault.load();
-  size_t done = 0;
-  while (done < size) {
-    size_t chunk = std::min<size_t>(size - done, size_t(1) << 20);
-    if (fault >= 0) {
-      if (done >= size_t(fault)) fail(ENOSPC);
-      chunk = std::min(chunk, size_t(fault) - done);
+  size_t written = 0;  // bytes of the file so far (the fault counts from the file's start)
+  for (const auto& [bytes, size] : pieces) {
+    size_t done = 0;
+    while (done < size) {
+      size_t chunk = std::min<size_t>(size - done, size_t(1) << 20);
+      if (fault >= 0) {
+        if (written >= size_t(fault)) fail(ENOSPC);
+        chunk = std::min(chunk, size_t(fault) - written);
+      }
+      const ssize_t k = ::write(fd, bytes + done, chunk);
+      if (k < 0) {
+        if (errno == EINTR) continue;
+        fail(errno);
+      }
+      if (k == 0) fail(ENOSPC);
+      done += size_t(k);
+      written += size_t(k);
     }
-    const ssize_t k = ::write(fd, bytes + done, chunk);
-    if (k < 0) {
-      if (errno == EINTR) continue;
-      fail(errno);
-    }
-    if (k == 0) fail(ENOSPC);
-    done += size_t(k);
   }
   if (::close(fd) != 0) {  // network filesystems report a full disk here
     const int err = errno;
@@ -236,89 +176,19 @@ void write_file(const std::string& path, const unsigned char* bytes, size_t size
   }
 }
 
-std::vector<uint8_t> texture_u8(const MeshColorTexture& t, TextureContainer container, int level, int* width,
-                                int* height, bool padded) {
-  if (container == TextureContainer::Chain && (level < 0 || level >= t.chain_level_count))
-    throw Error("texture level out of range (the chain holds " + std::to_string(t.chain_level_count) + ")");
-  // Level 0 and unpadded chain levels are read in place (a copy was 16 bytes per texel).
-  TextureImage built;
-  const bool in_place = container == TextureContainer::Base || (container == TextureContainer::Chain && !padded);
-  if (!in_place) built = texture_image(t, container, level);
-  const TextureImage& img = in_place ? t.levels[container == TextureContainer::Base ? 0 : level] : built;
-  const int W = img.width, H = img.height;
-  std::vector<uint8_t> out(size_t(W) * H * 4);
-  parallel_for(size_t(W) * H, size_t(1) << 16, 0, [&](size_t k0, size_t k1) {  // texels independent
-    for (size_t k = k0; k < k1; ++k) {
-      const float* v = &img.texels[4 * k];
-      const float a = std::clamp(v[3], 0.0f, 1.0f);
-      for (int c = 0; c < 3; ++c) out[4 * k + c] = encode_channel(a > 0 ? v[c] / a : 0.0f, true);
-      out[4 * k + 3] = encode_channel(a, false);
-    }
-  });
-  // Interpolated boundary texels and extra texels again from the rounded samples they are made
-  // of, so that what a GPU filters (the decoded 8-bit values) on the two sides of an edge comes
-  // from the same rounded samples, up to the rounding of the recomputed texel itself.
-  for (const Part& p : parts(t, container, level)) {
-    auto at = [&](uint32_t x, uint32_t y) { return &out[(size_t(H - 1 - (y + p.oy)) * W + (x + p.ox)) * 4]; };
-    for (const InterpTexel& e : t.texel_rules->interps[p.level]) {
-      uint8_t* v = at(e.x, e.y);
-      const uint8_t *a = at(e.xa, e.ya), *b = at(e.xb, e.yb);
-      for (int c = 0; c < 4; ++c) {
-        const bool color = c < 3;
-        v[c] = encode_channel((1 - e.w) * decode_channel(a[c], color) + e.w * decode_channel(b[c], color), color);
-      }
-    }
-    for (const ExtraTexel& e : t.texel_rules->extras[p.level]) {
-      uint8_t* c3 = at(e.x, e.y);
-      const uint8_t *c0 = at(e.x0, e.y0), *c1 = at(e.x1, e.y1), *c2 = at(e.x2, e.y2);
-      for (int c = 0; c < 4; ++c) {
-        const bool color = c < 3;
-        const float v = decode_channel(c1[c], color) + decode_channel(c2[c], color) - decode_channel(c0[c], color);
-        c3[c] = encode_channel(v, color);
-      }
-    }
-  }
-  *width = W;
-  *height = H;
-  return out;
-}
-
-TextureImage decode_u8(const uint8_t* rgba, int width, int height) {
-  if (width <= 0 || height <= 0 || !rgba) throw Error("decode_u8: empty image");
-  TextureImage img;
-  img.width = width;
-  img.height = height;
-  
-  img.texels.resize(size_t(width) * height * 4);
-  for (size_t k = 0; k < size_t(width) * height; ++k) {
-    const float a = decode_channel(rgba[4 * k + 3], false);
-    for (int c = 0; c < 3; ++c) img.texels[4 * k + c] = decode_channel(rgba[4 * k + c], true) * a;
-    img.texels[4 * k + 3] = a;
-  }
-  return img;
-}
-
-std::vector<TextureImage> texture_images_u8(const MeshColorTexture& t, TextureContainer container) {
-  std::vector<TextureImage> out;
-  const int n = container == TextureContainer::Chain ? t.chain_level_count : 1;
-  for (int l = 0; l < n; ++l) {
-    int w = 0, h = 0;
-    const std::vector<uint8_t> px = texture_u8(t, container, l, &w, &h, false);
-    out.push_back(decode_u8(px.data(), w, h));
-  }
-  return out;
-}
-
 #if MESHCOLORS_HAVE_OIIO
 // Own encoder (own deflate, zlib's checksums, parallel bands), not OpenImageIO's (libpng,
 // adaptive filters, level 6): slightly smaller and 5-10x faster per thread on a noisy scan,
 // where the PNGs were a large part of a 110 s export (issue 13; figures in png_encode.h).
-void write_texture_png(const std::string& path, const MeshColorTexture& t, TextureContainer container) {
+void write_texture_png(const std::string& path, const MeshColorTexture& t, const std::vector<ImageU8>& levels,
+                       TextureContainer container) {
   if (container == TextureContainer::Chain) container = TextureContainer::Base;
-  int W, H;
-  const std::vector<uint8_t> px = texture_u8(t, container, 0, &W, &H);
-  const std::vector<unsigned char> bytes = encode_png_rgba8(px.data(), W, H, 0);
-  write_file(path, bytes.data(), bytes.size());
+  const U8Frame frame(t, levels, container, 0, true);
+  write_file(path, encode_png_rows(frame.width, frame.height, 0, [&](int y, uint8_t* scratch) { return frame.row(y, scratch); }).pieces);
+}
+
+void write_texture_png(const std::string& path, const MeshColorTexture& t, TextureContainer container) {
+  write_texture_png(path, t, png_levels(t, container), container);
 }
 
 // The time stamp written into EXR (capDate) and TIFF (DateTime) files. OIIO writes the clock's
@@ -520,12 +390,8 @@ uint16_t float_to_half(float f) {  // round to nearest even; overflow to inf; Na
   return uint16_t(sign | h);
 }
 
-}  // namespace
-
-void write_texture_png(const std::string& path, const MeshColorTexture& t, TextureContainer container) {
-  if (container == TextureContainer::Chain) container = TextureContainer::Base;
-  int W, H;
-  const std::vector<uint8_t> px = texture_u8(t, container, 0, &W, &H);
+// A PNG of W x H 8-bit RGBA texels px (row 0 at top).
+void write_png_stored(const std::string& path, const std::vector<uint8_t>& px, int W, int H) {
   // zlib stream of stored deflate blocks over the filtered rows (filter 0 = none).
   const size_t row = size_t(W) * 4 + 1, raw_size = row * H;
   std::vector<unsigned char> z;
@@ -565,6 +431,20 @@ void write_texture_png(const std::string& path, const MeshColorTexture& t, Textu
   png_chunk(w, "IDAT", z);
   png_chunk(w, "IEND", {});
   w.close();
+}
+
+}  // namespace
+
+void write_texture_png(const std::string& path, const MeshColorTexture& t, const std::vector<ImageU8>& levels,
+                       TextureContainer container) {
+  if (container == TextureContainer::Chain) container = TextureContainer::Base;
+  int W, H;
+  const std::vector<uint8_t> px = texture_u8(t, levels, container, 0, &W, &H);
+  write_png_stored(path, px, W, H);
+}
+
+void write_texture_png(const std::string& path, const MeshColorTexture& t, TextureContainer container) {
+  write_texture_png(path, t, png_levels(t, container), container);
 }
 
 void write_texture_exr(const std::string& path, const MeshColorTexture& t) {

@@ -65,28 +65,38 @@ void texture_level_frame(const MeshColorTexture& t, TextureContainer container, 
 
 namespace {
 
+// A texel of a float image, or of an 8-bit one decoded as decode_u8() does (the sampler filters
+// the same values either way).
+inline size_t texel_values(const TextureImage& img) { return img.texels.size(); }
+inline size_t texel_values(const ImageU8& img) { return img.rgba.size(); }
+inline void fetch_texel(const TextureImage& img, size_t k, float out[4]) {
+  for (int c = 0; c < 4; ++c) out[c] = img.texels[4 * k + c];
+}
+inline void fetch_texel(const ImageU8& img, size_t k, float out[4]) { decode_u8_texel(&img.rgba[4 * k], out); }
+
+template <class Img>
 struct Sampler {
   const Mesh& mesh;
   const MeshColorTexture& t;
-  const TextureImage* images;
+  const Img* images;
   size_t image_count;
   TextureContainer container;
   int levels;
 
-  Sampler(const Mesh& m, const MeshColorTexture& tex, const TextureImage* imgs, size_t n, TextureContainer c)
+  Sampler(const Mesh& m, const MeshColorTexture& tex, const Img* imgs, size_t n, TextureContainer c)
       : mesh(m), t(tex), images(imgs), image_count(n), container(c) {
     if (!imgs || n == 0) throw Error("sample_texture: no images");
     if (t.faces.size() != mesh.face_count()) throw Error("sample_texture: the texture does not belong to this mesh");
     for (size_t k = 0; k < n; ++k)
       if (imgs[k].width <= 0 || imgs[k].height <= 0 ||
-          imgs[k].texels.size() != size_t(imgs[k].width) * size_t(imgs[k].height) * 4)
+          texel_values(imgs[k]) != size_t(imgs[k].width) * size_t(imgs[k].height) * 4)
         throw Error("sample_texture: image " + std::to_string(k) + " is malformed");
     levels = container == TextureContainer::Chain  ? int(std::min<size_t>(n, size_t(t.chain_level_count)))
              : container == TextureContainer::Atlas ? t.level_count
                                                     : 1;
   }
 
-  const TextureImage& image(int level) const { return container == TextureContainer::Chain ? images[level] : images[0]; }
+  const Img& image(int level) const { return container == TextureContainer::Chain ? images[level] : images[0]; }
 
   // Position (texel-centre units, y up) of face coordinates (x, y) in a level.
   void position(size_t f, double x, double y, int level, double* px, double* py) const {
@@ -108,13 +118,13 @@ struct Sampler {
     *py = Y * scale + t.face_ud[2 * f + 1] + oy;
   }
 
-  static const float* texel(const TextureImage& img, int64_t x, int64_t y) {
+  static void texel(const Img& img, int64_t x, int64_t y, float out[4]) {
     x = std::clamp<int64_t>(x, 0, img.width - 1);
     y = std::clamp<int64_t>(y, 0, img.height - 1);
-    return &img.texels[(size_t(img.height - 1 - y) * img.width + size_t(x)) * 4];
+    fetch_texel(img, size_t(img.height - 1 - y) * img.width + size_t(x), out);
   }
 
-  void bilinear(const TextureImage& img, double px, double py, float out[4]) const {
+  void bilinear(const Img& img, double px, double py, float out[4]) const {
     const double gx = px - 0.5, gy = py - 0.5;
     const double fx0 = std::floor(gx), fy0 = std::floor(gy);
     const int64_t x0 = int64_t(fx0), y0 = int64_t(fy0);
@@ -124,7 +134,8 @@ struct Sampler {
     double acc[4] = {0, 0, 0, 0};
     for (int k = 0; k < 4; ++k) {
       if (w[k] == 0) continue;  // never read a neighbour with no weight
-      const float* v = texel(img, x0 + dx[k], y0 + dy[k]);
+      float v[4];
+      texel(img, x0 + dx[k], y0 + dy[k], v);
       for (int c = 0; c < 4; ++c) acc[c] += w[k] * v[c];
     }
     for (int c = 0; c < 4; ++c) out[c] = float(acc[c]);
@@ -133,10 +144,9 @@ struct Sampler {
   void at_level(size_t f, double x, double y, int level, bool nearest, float out[4]) const {
     double px, py;
     position(f, x, y, level, &px, &py);
-    const TextureImage& img = image(level);
+    const Img& img = image(level);
     if (nearest) {
-      const float* v = texel(img, int64_t(std::floor(px)), int64_t(std::floor(py)));
-      for (int c = 0; c < 4; ++c) out[c] = v[c];
+      texel(img, int64_t(std::floor(px)), int64_t(std::floor(py)), out);
     } else {
       bilinear(img, px, py, out);
     }
@@ -182,7 +192,7 @@ void sample_texture(const Mesh& mesh, const MeshColorTexture& t, const TextureIm
                     TextureContainer container, const uint32_t* faces, const float* coords, const float* lods,
                     size_t count, TextureFilter filter, float* out, int threads) {
   if (count == 0) return;
-  const Sampler s(mesh, t, images, image_count, container);
+  const Sampler<TextureImage> s(mesh, t, images, image_count, container);
   for (size_t q = 0; q < count; ++q)
     if (faces[q] >= mesh.face_count())
       throw Error("sample_texture: face " + std::to_string(faces[q]) + " is out of range");
@@ -192,10 +202,12 @@ void sample_texture(const Mesh& mesh, const MeshColorTexture& t, const TextureIm
   });
 }
 
-double texture_seam_error(const Mesh& mesh, const MeshColorTexture& t, const TextureImage* images, size_t image_count,
-                          TextureContainer container, int level, int points_per_segment, int threads,
-                          bool srgb_scale) {
-  const Sampler s(mesh, t, images, image_count, container);
+namespace {
+
+// texture_seam_error()'s loop over the edges, on a sampler of either kind of image.
+template <class Img>
+double seam_error(const Mesh& mesh, const MeshColorTexture& t, const Sampler<Img>& s, int level, int points_per_segment,
+                  int threads, bool srgb_scale) {
   if (level < 0 || level >= s.levels) throw Error("texture_seam_error: level out of range");
   if (points_per_segment < 1 || points_per_segment > 1024) throw Error("texture_seam_error: points out of range");
   static const double tri[3][2] = {{0, 0}, {1, 0}, {0, 1}};
@@ -231,6 +243,7 @@ double texture_seam_error(const Mesh& mesh, const MeshColorTexture& t, const Tex
           coords(mesh.edge_sides[k], u, &x, &y);
           s.at_level(mesh.edge_sides[k] / 4, x, y, level, false, v);
           for (int c = 0; c < 4; ++c) {
+            if (v[c] == ref[c]) continue;  // no difference (the encoding's powf was most of the loop)
             const bool enc = srgb_scale && c < 3;
             const float a = enc ? linear_to_srgb(v[c]) : v[c], b = enc ? linear_to_srgb(ref[c]) : ref[c];
             m = std::max(m, double(std::fabs(a - b)));
@@ -243,6 +256,34 @@ double texture_seam_error(const Mesh& mesh, const MeshColorTexture& t, const Tex
   double m = 0;
   for (double w : worst) m = std::max(m, w);
   return m;
+}
+
+
+}  // namespace
+
+double texture_seam_error(const Mesh& mesh, const MeshColorTexture& t, const TextureImage* images, size_t image_count,
+                          TextureContainer container, int level, int points_per_segment, int threads,
+                          bool srgb_scale) {
+  const Sampler<TextureImage> s(mesh, t, images, image_count, container);
+  return seam_error(mesh, t, s, level, points_per_segment, threads, srgb_scale);
+}
+
+double texture_seam_error_u8(const Mesh& mesh, const MeshColorTexture& t, const std::vector<ImageU8>& levels,
+                             TextureContainer container, int level, int points_per_segment, int threads) {
+  if (levels.size() != size_t(t.level_count)) throw Error("texture_seam_error: the 8-bit levels are not this texture's");
+  if (container == TextureContainer::Atlas) {  // the atlas composed, as texture_images_u8 gives it
+    ImageU8 atlas;
+    atlas.rgba = texture_u8(t, levels, container, 0, &atlas.width, &atlas.height);
+    const Sampler<ImageU8> s(mesh, t, &atlas, 1, container);
+    return seam_error(mesh, t, s, level, points_per_segment, threads, true);
+  }
+  // Base: level 0; Chain: the levels unpadded (texture_images_u8's), the chain's only.
+  const size_t n = container == TextureContainer::Chain ? size_t(t.chain_level_count) : 1;
+  for (size_t l = 0; l < n; ++l)  // the sizes texture_u8 checks
+    if (levels[l].width != t.level_width[l] || levels[l].height != t.level_height[l])
+      throw Error("texture_seam_error: the 8-bit levels are not this texture's");
+  const Sampler<ImageU8> s(mesh, t, levels.data(), n, container);
+  return seam_error(mesh, t, s, level, points_per_segment, threads, true);
 }
 
 std::vector<int32_t> texture_claims(const Mesh& mesh, const MeshColorTexture& t, TextureContainer container, int level,

@@ -57,7 +57,9 @@ from . import _core
 from ._core import TextureOptions, TextureStats
 from ._options import check_progress, options_with
 
-__all__ = ["MCT", "pack", "read_texture", "colors_from_array", "sample_count", "sample_texels"]
+from .texture_u8 import MCT8
+
+__all__ = ["MCT", "MCT8", "pack", "read_texture", "colors_from_array", "sample_count", "sample_texels"]
 
 _CONTAINERS = ("chain", "atlas", "base")
 
@@ -296,6 +298,11 @@ class MCT:
         texels and interpolated boundary texels recomputed from the rounded samples."""
         return self._core.u8(container, int(level))
 
+    def eight_bit(self, threads: int = 0) -> MCT8:
+        """The 8-bit images of every level, encoded once: for writing several PNGs and measuring
+        the 8-bit seam from the same texels (meshcolors.MCT8)."""
+        return MCT8(self, self._core.eight_bit(int(threads)))
+
     @property
     def colors(self):
         """The level-0 MeshColors the texture holds (after lowering and the 8-bit adjustment)."""
@@ -340,18 +347,23 @@ class MCT:
     FILES = ("base.png", "atlas.png", "chain.exr", "chain.tif")
 
     def write(self, path: Union[str, os.PathLike], container: Optional[str] = None,
-              files: Optional[Sequence[str]] = None) -> List[str]:
+              files: Optional[Sequence[str]] = None, eight_bit: Optional[MCT8] = None) -> List[str]:
         """Writes image files (OpenImageIO) and returns their paths.
 
         A path ending in .png writes 8-bit sRGB of the base image (container='atlas': the atlas);
         .exr: half, linear, the chain as real MIP levels (padded down to 1x1 for OpenEXR);
         .tif/.tiff: float, linear, one subimage per level. Any other path is a directory (made if
         needed) that receives `files`, names from MCT.FILES (default all of them: base.png,
-        atlas.png, chain.exr, chain.tif), in that order. Raises OSError; ValueError for an
-        unknown file name."""
+        atlas.png, chain.exr, chain.tif), in that order. eight_bit: this texture's eight_bit()
+        to write the PNGs from (the same bytes; default: made here, once for both PNGs of a
+        directory). Raises OSError; ValueError for an unknown file name."""
         p = os.fspath(path)
         ext = os.path.splitext(p)[1].lower()
+        if eight_bit is not None and eight_bit.mct is not self:
+            raise ValueError("eight_bit belongs to another texture")
         if ext == ".png":
+            if eight_bit is not None:
+                return [eight_bit.write_png(p, container or "base")]
             self._core.write_png(p, container or "base")
             return [p]
         if ext == ".exr":
@@ -367,13 +379,17 @@ class MCT:
         if unknown:
             raise ValueError(f"unknown texture file {unknown[0]!r} (known: {', '.join(self.FILES)})")
         os.makedirs(p, exist_ok=True)
+        if eight_bit is None and "atlas.png" in names:  # the levels encoded once for both PNGs
+            eight_bit = self.eight_bit()
         out = []
         for name in (f for f in self.FILES if f in names):
             q = os.path.join(p, name)
-            if name == "base.png":
-                self._core.write_png(q, "base")
-            elif name == "atlas.png":
-                self._core.write_png(q, "atlas")
+            if name in ("base.png", "atlas.png"):
+                container = "base" if name == "base.png" else "atlas"
+                if eight_bit is not None:
+                    eight_bit.write_png(q, container)
+                else:
+                    self._core.write_png(q, container)
             elif name == "chain.exr":
                 self._core.write_exr(q)
             else:

@@ -407,6 +407,45 @@ def test_write_only_the_files_asked_for(tmp_path):
         mct.write(tmp_path / "bad", files=["chain.jpg"])
 
 
+def test_eight_bit_images_are_the_same_bytes_and_seams(tmp_path):
+    """MCT.eight_bit() (issue 13 goal 7: every level encoded once, for both PNGs and the 8-bit
+    seam figure) gives what the MCT's own u8(), write() and seam_error(u8=True) give: the same
+    bytes for every container and level, the same files, the same seam figures. Mixed
+    resolutions (interpolated boundary texels), unshared diagonals (extra texels), quads, a
+    chain shorter than the levels (the atlas's levels past the chain), alpha below 1."""
+    spot = load_model("spot/spot_triangulated.obj")
+    mesh = grid(12, "mixed")
+    r = 1 + np.arange(mesh.face_count) % 4
+    colors = random_colors(mesh, r, seed=5)
+    translucent = np.asarray(colors.colors).copy()
+    translucent[::3, 3] = 0.5
+    translucent[::7, 3] = 0.0
+    with pytest.warns(RuntimeWarning, match="lowered"):  # lowered to fit: fewer chain levels than levels
+        small = mc.pack(spot, random_colors(spot, 2 + (np.arange(spot.face_count) * 7) % 4, seed=6), max_size=256)
+    assert small.chain_levels < small.levels
+    cases = [mc.pack(mesh, colors), mc.pack(mesh, mc.colors_from_array(mesh, r, translucent)), small,
+             mc.pack(separate_triangles(3), random_colors(separate_triangles(3), 2, seed=7))]
+    for k, mct in enumerate(cases):
+        eight = mct.eight_bit()
+        for container in ("base", "atlas", "chain"):
+            for lvl in range(container_levels(mct, container) if container == "chain" else 1):
+                np.testing.assert_array_equal(eight.u8(container, lvl), mct.u8(container, lvl))
+                assert eight.seam_error(lvl, container) == mct.seam_error(lvl, container, u8=True)
+        a = mct.write(tmp_path / ("own%d" % k), files=["base.png", "atlas.png"])
+        b = mct.write(tmp_path / ("eight%d" % k), files=["base.png", "atlas.png"], eight_bit=eight)
+        c = [mct.write(tmp_path / ("one%d_%s.png" % (k, n)), container=n)[0] for n in ("base", "atlas")]
+        for x, y, z in zip(a, b, c):
+            assert open(x, "rb").read() == open(y, "rb").read() == open(z, "rb").read()
+        # the seam figure from the files read back as float images (the float sampler on the
+        # whole decoded image, as the figure was measured before)
+        for container, path in zip(("base", "atlas"), a):
+            back = mc.read_texture(path)
+            for lvl in range(mct.levels if container == "atlas" else 1):
+                assert eight.seam_error(lvl, container) == mct.seam_error(lvl, container, u8=True, images=back)
+    with pytest.raises(ValueError, match="another texture"):
+        cases[0].write(tmp_path / "x", eight_bit=cases[1].eight_bit())
+
+
 def test_png_of_many_bands_reads_back_exactly(tmp_path):
     """The PNG encoder deflates bands of about 1 MiB of rows separately and joins them: a texture of
     several bands (and a width that is no power of two) decodes to its 8-bit texels exactly."""

@@ -146,9 +146,13 @@ def export_object(obj, folder, files=DEFAULT_FILES):
     t1 = time.perf_counter()
     base = bpy.path.clean_name(obj.name)
     requested = list(files)
-    files = list(mct.write(os.path.join(folder, base), files=requested))
+    # The 8-bit images once, for the PNGs and the seam figure (on the 4096^2 scan level 0 was
+    # encoded three times, and a float atlas and a float copy of the 8-bit base image made).
+    eight = mct.eight_bit()
+    files = list(mct.write(os.path.join(folder, base), files=requested, eight_bit=eight))
     t2 = time.perf_counter()
-    seam = mct.seam_error(0, "base", u8=True)
+    seam = eight.seam_error(0, "base")  # = mct.seam_error(0, "base", u8=True)
+    del eight
     t3 = time.perf_counter()
     info = obj[store.PROP]
     meta = {"object": obj.name, "figures": json.loads(info.get("figures", "{}")),

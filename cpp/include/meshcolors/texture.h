@@ -196,6 +196,23 @@ void texture_level_frame(const MeshColorTexture& texture, TextureContainer conta
 // With padded = false a Chain level comes at its blocks' extent (same positions, less memory).
 std::vector<uint8_t> texture_u8(const MeshColorTexture& texture, TextureContainer container, int level,
                                 int* width, int* height, bool padded = true);
+// 8-bit sRGB RGBA (straight alpha, row 0 at top) of one level at its blocks' extent.
+struct ImageU8 {
+  int width = 0;
+  int height = 0;
+  std::vector<uint8_t> rgba;  // width * height * 4
+};
+// texture_u8() of every level at its blocks' extent (level l: what texture_u8 gives for chain
+// level l unpadded, also past the chain), each level's texels encoded once: the base image is
+// level 0, the chain levels and the atlas are made of these (texture_u8 below, the PNG writer,
+// texture_seam_error_u8), so an export that writes base.png and atlas.png and measures the 8-bit
+// seam encodes every texel once instead of three times. `threads` 0: all cores; the bytes do not
+// depend on it. count >= 0: the first `count` levels only, the others left empty (0 x 0; what
+// needs them throws Error).
+std::vector<ImageU8> texture_u8_levels(const MeshColorTexture& texture, int threads = 0, int count = -1);
+// texture_u8() of a container from the levels texture_u8_levels() gave: the same bytes.
+std::vector<uint8_t> texture_u8(const MeshColorTexture& texture, const std::vector<ImageU8>& levels,
+                                TextureContainer container, int level, int* width, int* height, bool padded = true);
 // Decodes 8-bit sRGB straight-alpha RGBA into a linear premultiplied image.
 TextureImage decode_u8(const uint8_t* rgba, int width, int height);
 // What a renderer filters after loading the 8-bit file: texture_u8() of every image of a
@@ -223,6 +240,12 @@ void sample_texture(const Mesh& mesh, const MeshColorTexture& texture, const Tex
 double texture_seam_error(const Mesh& mesh, const MeshColorTexture& texture, const TextureImage* images,
                           size_t image_count, TextureContainer container, int level,
                           int points_per_segment = 4, int threads = 0, bool srgb_scale = false);
+// texture_seam_error() on the code scale of the 8-bit images texture_u8_levels() gave (Base:
+// level 0, Chain: the levels unpadded, Atlas: composed), each texel decoded as decode_u8() does
+// where the filter reads it, not the whole image first: the same figure as texture_seam_error()
+// of texture_images_u8() with srgb_scale.
+double texture_seam_error_u8(const Mesh& mesh, const MeshColorTexture& texture, const std::vector<ImageU8>& levels,
+                             TextureContainer container, int level, int points_per_segment = 4, int threads = 0);
 
 // Files (OpenImageIO). Writers encode the whole file in memory, then write it to a temporary file
 // next to `path`, checking every write and the close, and rename it over `path`: an I/O error or
@@ -230,6 +253,10 @@ double texture_seam_error(const Mesh& mesh, const MeshColorTexture& texture, con
 // codec libraries (OpenEXR could hang on a full disk).
 // PNG: 8-bit sRGB of the Base image (level 0 as a plain UV atlas) or of the Atlas.
 void write_texture_png(const std::string& path, const MeshColorTexture& texture, TextureContainer container);
+// The same file from the levels texture_u8_levels() gave (the atlas's rows composed from them as
+// they are deflated: no atlas-sized image).
+void write_texture_png(const std::string& path, const MeshColorTexture& texture, const std::vector<ImageU8>& levels,
+                       TextureContainer container);
 // EXR: half, linear, premultiplied, tiled, with the chain as real mip levels. OpenEXR wants the
 // chain down to 1x1: levels past the chain's are 2x2 box filtered from the one above (the sampler
 // never uses them; the file's "meshcolors:levels" attribute says how many are real).
