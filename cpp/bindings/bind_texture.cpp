@@ -244,6 +244,23 @@ void bind_texture(py::module_& m) {
     return out;
   }, py::arg("mesh"), py::arg("colors"), py::arg("options"), py::arg("progress") = py::none());
 
+  m.def("_pack_samples", [](std::shared_ptr<PyMesh> mesh, py::array_t<int64_t, py::array::c_style | py::array::forcecast> face_r,
+                            py::array_t<float, py::array::c_style | py::array::forcecast> values, const TextureOptions& options,
+                            py::object progress) {
+    if (!mesh) throw Error("pack needs a mesh");
+    const std::vector<uint8_t> r = parse_levels(face_r, mesh->mesh.face_count());
+    if (values.ndim() != 2 || values.shape(1) != 4) throw Error("colors must be an (n, 4) array");
+    TextureOptions o = options;
+    o.progress = python_progress(progress);
+    auto out = std::make_shared<PyTexture>();
+    out->mesh = mesh;
+    {
+      py::gil_scoped_release release;
+      out->tex = pack_texture(mesh->mesh, r.data(), values.data(), size_t(values.shape(0)), o);
+    }
+    return out;
+  }, py::arg("mesh"), py::arg("face_r"), py::arg("colors"), py::arg("options"), py::arg("progress") = py::none());
+
   m.def("_read_texture", [](const std::string& path, size_t max_bytes) {
     int real = 0;
     std::vector<TextureImage> images;

@@ -128,8 +128,10 @@ void fill_texture(const Mesh& mesh, const TextureOptions& options, MeshColors co
 // level-0 colors' structure (after any lowering to fit max_size) in place of the fill: the very
 // layout pack_texture() makes, without its images. The texture returned then has no images.
 using LayoutHook = std::function<void(const MeshColors& colors, const MeshColorTexture& t)>;
+// samples (not null, no hook): `input` is a color_structure and its colors are these
+// (sample_count x 4 floats), copied into the texture's level-0 colors; Error on a non-finite one.
 MeshColorTexture pack_or_lay_out(const Mesh& mesh, const MeshColors& input, const TextureOptions& options,
-                                 const LayoutHook* layout_hook);
+                                 const LayoutHook* layout_hook, const float* samples = nullptr);
 // Colors' levels and offsets alone (no storage): what the layout needs.
 MeshColors color_structure(const Mesh& mesh, const uint8_t* face_r);
 

@@ -575,11 +575,23 @@ MeshColorTexture pack_texture(const Mesh& mesh, const MeshColors& input, const T
   return pack_or_lay_out(mesh, input, o, nullptr);
 }
 
+MeshColorTexture pack_texture(const Mesh& mesh, const uint8_t* face_r, const float* samples, size_t sample_count,
+                              const TextureOptions& o) {
+  if (mesh.face_count() == 0) throw Error("pack: the mesh has no faces");
+  const MeshColors structure = color_structure(mesh, face_r);
+  const uint64_t count = structure.face_base() + structure.face_first.back();  // no storage: sample_count() is 0
+  if (count != sample_count)
+    throw Error("colors must be an (" + std::to_string(count) + ", 4) array for these levels");
+  if (double(sample_count) * 16.0 > double(o.max_bytes))
+    throw ResourceError("mesh colors would need " + std::to_string(sample_count) + " samples, over max_bytes");
+  return pack_or_lay_out(mesh, structure, o, nullptr, samples);
+}
+
 MeshColorTexture pack_or_lay_out(const Mesh& mesh, const MeshColors& input, const TextureOptions& o,
-                                 const LayoutHook* layout_hook) {
+                                 const LayoutHook* layout_hook, const float* samples) {
   const auto t0 = std::chrono::steady_clock::now();
   const bool layout_only = layout_hook != nullptr;  // sample_texels(): input has no storage
-  if (layout_only) validate(o);
+  if (layout_only || samples) validate(o);
   else validate(mesh, input, o);
   Progress progress(&o.progress);
   MeshColorTexture t;
@@ -589,7 +601,18 @@ MeshColorTexture pack_or_lay_out(const Mesh& mesh, const MeshColors& input, cons
   colors.edge_r = input.edge_r;
   colors.edge_first = input.edge_first;
   colors.face_first = input.face_first;
-  if (!layout_only) {
+  if (samples) {  // copied in fixed chunks by every thread, checked as they go
+    const size_t n = 4 * size_t(input.face_base() + input.face_first.back());
+    reserve_faulted(colors.colors, n, o.threads);
+    colors.colors.resize(n);
+    std::vector<uint8_t> bad((n + (size_t(1) << 20) - 1) >> 20, 0);
+    parallel_for(n, size_t(1) << 20, o.threads, [&](size_t k0, size_t k1) {
+      bool finite = true;
+      for (size_t k = k0; k < k1; ++k) finite &= std::isfinite(colors.colors[k] = samples[k]);
+      bad[k0 >> 20] = !finite;
+    });
+    if (std::find(bad.begin(), bad.end(), 1) != bad.end()) throw Error("colors must be finite");
+  } else if (!layout_only) {
     reserve_faulted(colors.colors, input.colors.size(), o.threads);
     colors.colors.assign(input.colors.begin(), input.colors.end());
   }

@@ -74,6 +74,10 @@ inline uint8_t encode_color(const SrgbTables& t, float v) {
   uint32_t bits;
   std::memcpy(&bits, &v, 4);
   int k = t.bucket[bits >> kBucketShift];
+  // A bucket is narrower than a code (its width is 2^-8 of v, a code's at least 2^-7 of v on
+  // [0, 1]), so one step without a branch nearly always lands: the loop's exit was a
+  // mispredicted branch per noisy channel.
+  k += t.begin[k + 1] <= v;
   while (t.begin[k + 1] <= v) ++k;
   return uint8_t(k);
 }

@@ -59,7 +59,7 @@ from ._options import check_progress, options_with
 
 from .texture_u8 import MCT8
 
-__all__ = ["MCT", "MCT8", "pack", "read_texture", "colors_from_array", "sample_count", "sample_texels"]
+__all__ = ["MCT", "MCT8", "pack", "pack_samples", "read_texture", "colors_from_array", "sample_count", "sample_texels"]
 
 _CONTAINERS = ("chain", "atlas", "base")
 
@@ -85,12 +85,25 @@ def pack(mesh, colors, options: Optional[TextureOptions] = None, *,
     Raises ValueError on bad input, MemoryError when it cannot fit max_size or max_bytes.
     """
     o = options_with(TextureOptions, options, overrides)
-    mct = MCT(_core._pack(mesh, colors, o, check_progress(progress)))
+    return _warn_lowered(MCT(_core._pack(mesh, colors, o, check_progress(progress))), o)
+
+
+def pack_samples(mesh, face_r, samples, options: Optional[TextureOptions] = None, *,
+                 progress: Optional[Callable[[float], Optional[bool]]] = None, **overrides) -> "MCT":
+    """pack(mesh, colors_from_array(mesh, face_r, samples), options, ...): the same texture, the
+    (N, 4) samples copied once into it instead of into MeshColors first and then into the texture
+    (the export's repack of stored samples; 360 MB twice on a 4096^2 scan)."""
+    o = options_with(TextureOptions, options, overrides)
+    return _warn_lowered(MCT(_core._pack_samples(mesh, np.asarray(face_r, np.int64), np.asarray(samples, np.float32), o,
+                                                 check_progress(progress))), o, stacklevel=3)
+
+
+def _warn_lowered(mct, o, stacklevel=3):
     s = mct.stats
     if s.lowered_steps:
         warnings.warn(f"pack: the texture did not fit max_size = {o.max_size}; lowered the largest faces' "
                       f"resolution {s.lowered_steps} time(s) ({s.lowered_faces} face-levels); pass exact=True "
-                      "to get an error instead", RuntimeWarning, stacklevel=2)
+                      "to get an error instead", RuntimeWarning, stacklevel=stacklevel)
     return mct
 
 

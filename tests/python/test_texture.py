@@ -446,6 +446,30 @@ def test_eight_bit_images_are_the_same_bytes_and_seams(tmp_path):
         cases[0].write(tmp_path / "x", eight_bit=cases[1].eight_bit())
 
 
+def test_pack_samples_is_pack_of_colors_from_array():
+    """pack_samples (the export's repack, the samples copied once) gives pack(colors_from_array)'s
+    texture: every level image and level's colors, the 8-bit images, the stats; bad input is
+    refused as colors_from_array refuses it."""
+    spot = load_model("spot/spot_triangulated.obj")
+    for mesh, r, opts in [(grid(12, "mixed"), 1 + np.arange(grid(12, "mixed").face_count) % 4, {}),
+                          (spot, 2 + (np.arange(spot.face_count) * 7) % 4, {"adjust_8bit": True}),
+                          (spot, np.full(spot.face_count, 3), {"adjust_8bit": False, "max_level": 5})]:
+        samples = np.asarray(random_colors(mesh, r, seed=8, saturated=True).colors)
+        a = mc.pack(mesh, mc.colors_from_array(mesh, r, samples), **opts)
+        b = mc.pack_samples(mesh, r, samples, **opts)
+        assert a.levels == b.levels and a.stats.max_adjustment == b.stats.max_adjustment
+        for lvl in range(a.levels):
+            assert np.array_equal(a.level(lvl), b.level(lvl))
+            assert np.array_equal(np.asarray(a.level_colors(lvl).colors), np.asarray(b.level_colors(lvl).colors))
+        assert np.array_equal(a.u8("atlas"), b.u8("atlas"))
+    bad = samples.copy()
+    bad[len(bad) // 2, 1] = np.nan
+    with pytest.raises(ValueError, match="finite"):
+        mc.pack_samples(mesh, r, bad)
+    with pytest.raises(ValueError, match="array for these levels"):
+        mc.pack_samples(mesh, r, samples[:-1])
+
+
 def test_png_of_many_bands_reads_back_exactly(tmp_path):
     """The PNG encoder deflates bands of about 1 MiB of rows separately and joins them: a texture of
     several bands (and a width that is no power of two) decodes to its 8-bit texels exactly."""

@@ -264,8 +264,7 @@ def repack(mesh_data, face_r, samples, texture_options):
     mesh_data only need to be valid (packing reads the topology), so the stored level-0 UVs do."""
     mc = require()
     mesh = core_mesh(mc, mesh_data, allow_degenerate=True)
-    colors = mc.colors_from_array(mesh, face_r, samples)
-    return mc.pack(mesh, colors, texture_options)
+    return mc.pack_samples(mesh, face_r, samples, texture_options)  # = pack(colors_from_array(...)), one copy
 
 
 def psnr(a, b, peak=1.0):

@@ -165,6 +165,13 @@ struct MeshColorTexture {
 // the mesh or bad options, ResourceError when the layout does not fit (exact) or needs more than
 // max_bytes, Cancelled when the progress callback says stop.
 MeshColorTexture pack_texture(const Mesh& mesh, const MeshColors& colors, const TextureOptions& options);
+// pack_texture() of the mesh colors with per-internal-face levels face_r and these samples
+// (sample_count x 4 floats in storage order, as MeshColors::colors): the same texture, the
+// samples copied once, into its level-0 colors (made into MeshColors first, then packed, they
+// were copied twice: 360 MB each on the 4096^2 scan's export, issue 13 goal 7). Throws Error on
+// a sample count that is not these levels' or a non-finite sample, else as pack_texture.
+MeshColorTexture pack_texture(const Mesh& mesh, const uint8_t* face_r, const float* samples, size_t sample_count,
+                              const TextureOptions& options);
 
 // Where each stored sample of mesh colors with per-internal-face levels face_r lies in level 0 of
 // their texture: out[s] (count_samples(mesh, face_r) entries) = the smallest flat index (row-major,
