@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <string>
 #include <utility>
@@ -607,9 +608,17 @@ MeshColorTexture pack_or_lay_out(const Mesh& mesh, const MeshColors& input, cons
     colors.colors.resize(n);
     std::vector<uint8_t> bad((n + (size_t(1) << 20) - 1) >> 20, 0);
     parallel_for(n, size_t(1) << 20, o.threads, [&](size_t k0, size_t k1) {
-      bool finite = true;
-      for (size_t k = k0; k < k1; ++k) finite &= std::isfinite(colors.colors[k] = samples[k]);
-      bad[k0 >> 20] = !finite;
+      float* dst = colors.colors.data();
+      std::memcpy(dst + k0, samples + k0, (k1 - k0) * sizeof(float));
+      // finite: exponent bits not all ones; an OR over the chunk vectorizes (isfinite per value
+      // with the copy was 0.4G more instructions than colors_from_array's copies on the scan)
+      uint32_t inf_or_nan = 0;
+      for (size_t k = k0; k < k1; ++k) {
+        uint32_t bits;
+        std::memcpy(&bits, dst + k, 4);
+        inf_or_nan |= uint32_t((bits & 0x7f800000u) == 0x7f800000u);
+      }
+      bad[k0 >> 20] = uint8_t(inf_or_nan);
     });
     if (std::find(bad.begin(), bad.end(), 1) != bad.end()) throw Error("colors must be finite");
   } else if (!layout_only) {
