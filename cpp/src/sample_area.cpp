@@ -14,9 +14,6 @@
 #include <algorithm>
 #include <memory>
 #include <type_traits>
-#if defined(__SSE__)
-#include <xmmintrin.h>
-#endif
 
 #include "big_buffer.h"
 #include "normal_map.h"
@@ -288,23 +285,6 @@ const uint32_t* boundary_slot_table(uint32_t size, uint32_t S) {
   return t.data();
 }
 
-// a > b ? a : b and a < b ? a : b per lane (NaN in a gives b), as one instruction each where
-// there is one (the vector select of the generic form is three on SSE2).
-inline f4 max_or_b(f4 a, f4 b) {
-#if defined(__SSE__)
-  return (f4)_mm_max_ps((__m128)a, (__m128)b);
-#else
-  return a > b ? a : b;
-#endif
-}
-inline f4 min_or_b(f4 a, f4 b) {
-#if defined(__SSE__)
-  return (f4)_mm_min_ps((__m128)a, (__m128)b);
-#else
-  return a < b ? a : b;
-#endif
-}
-
 }  // namespace
 
 void integrate_face(const Mesh& mesh, size_t f, uint32_t S, const Image& image, const SampleOptions& options,
@@ -444,11 +424,11 @@ std::vector<float> sample_area(SampleContext& ctx, std::vector<float>* residual,
   const f4 L = load4(ctx.clamp_lo), H = load4(ctx.clamp_hi);
   typedef int i4 __attribute__((vector_size(16)));
   // With lo < hi in every channel, v > lo ? (v < hi ? v : hi) : lo is min(max(v, lo), hi) as
-  // max_or_b and min_or_b give them, bit for bit (NaN included): 2 instructions a sample, not 6.
+  // max4 and min4 (simd4.h) give them, bit for bit (NaN included): 2 instructions a sample, not 6.
   const bool ordered = L[0] < H[0] && L[1] < H[1] && L[2] < H[2] && L[3] < H[3];
   auto put = [&](float* dst, f4 v, i4& changed, auto fast) {
     if (clamp) {
-      const f4 w = fast ? min_or_b(max_or_b(v, L), H) : v > L ? (v < H ? v : H) : L;
+      const f4 w = fast ? min4(max4(v, L), H) : v > L ? (v < H ? v : H) : L;
       changed -= w != v;
       v = w;
     }
