@@ -95,15 +95,16 @@ def pack_samples(mesh, face_r, samples, options: Optional[TextureOptions] = None
     (the export's repack of stored samples; 360 MB twice on a 4096^2 scan)."""
     o = options_with(TextureOptions, options, overrides)
     return _warn_lowered(MCT(_core._pack_samples(mesh, np.asarray(face_r, np.int64), np.asarray(samples, np.float32), o,
-                                                 check_progress(progress))), o, stacklevel=3)
+                                                 check_progress(progress))), o)
 
 
-def _warn_lowered(mct, o, stacklevel=3):
+def _warn_lowered(mct, o):
+    """The lowering warning of pack and pack_samples, pointed at their caller; returns mct."""
     s = mct.stats
     if s.lowered_steps:
         warnings.warn(f"pack: the texture did not fit max_size = {o.max_size}; lowered the largest faces' "
                       f"resolution {s.lowered_steps} time(s) ({s.lowered_faces} face-levels); pass exact=True "
-                      "to get an error instead", RuntimeWarning, stacklevel=stacklevel)
+                      "to get an error instead", RuntimeWarning, stacklevel=3)
     return mct
 
 
